@@ -1,5 +1,7 @@
 """Sliding and rolling of a sphere on a plane against rigid-body mechanics."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -44,3 +46,37 @@ def test_rolling_friction_decelerates_at_five_sevenths_mu_r_g(rolling, mu_r):
     sim.run(int(0.6 * v0 / (5 / 7 * mu_r * G) / sim.dt))
     slope = np.polyfit(times, speeds, 1)[0]
     assert -slope == pytest.approx(5 / 7 * mu_r * G, rel=0.02)
+
+
+def _roll_angle(mu_r, rolling, rate_deg_s=0.5, threshold=1e-3):
+    """Angle at which a sphere resting on the floor starts to roll steadily while gravity
+    tilts about y: the first angle at which it rolls down the slope faster than
+    ``threshold`` [m/s]. (Below the onset the constant-torque laws, standard and cdt, let
+    the sphere creep at ~1e-5 m/s, the step-to-step chatter of a torque that flips with
+    the sign of w; a displacement threshold would catch that creep, not the onset.)"""
+    start = math.degrees(math.atan(mu_r)) - 1.0
+    settle = 0.1
+
+    def angle(t):
+        return math.radians(start + rate_deg_s * max(t - settle, 0.0))
+
+    def gravity(t):
+        return G * math.sin(angle(t)), 0.0, -G * math.cos(angle(t))
+
+    sim = _resting_sphere([0, 0, 0], [0, 0, 0], e=0.5, mu_s=0.5, mu_r=mu_r, rolling=rolling)
+    sim = Simulation(sim.model, sim.state, sim.walls, gravity=gravity)
+    sim.run(int(settle / sim.dt))
+    seen = []
+    sim.add_observer(50, lambda s: seen.append((s.time, s.state.velocity[0, 0])))
+    sim.run(int(2.0 / rate_deg_s / sim.dt))
+    t, v = np.array(seen).T
+    moved = np.nonzero(v > threshold)[0]
+    assert moved.size, "the sphere never rolled"
+    return math.degrees(angle(t[moved[0]]))
+
+
+@pytest.mark.parametrize("rolling", ["cdt_relative", "standard", "epsd"])
+@pytest.mark.parametrize("mu_r", [0.02, 0.07])
+def test_sphere_on_a_tilting_plane_starts_to_roll_at_atan_mu_r(rolling, mu_r):
+    onset = _roll_angle(mu_r, rolling)
+    assert onset == pytest.approx(math.degrees(math.atan(mu_r)), abs=0.2)

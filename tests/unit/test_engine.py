@@ -14,29 +14,31 @@ from tests.engine_cases import ACRYLIC, RADIUS, SOY, floor, model, random_cluste
 
 
 def _forces(sim, brute):
+    """Contact forces with the simulation's cell grid, or (brute) with a grid of one cell,
+    where every pair is a candidate."""
     s, t = sim.state, sim.tables
-    n, k = s.n, sim._partner_a.shape[1]
+    n, k = s.n, sim._hist[0].shape[1]
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-    partners, xi = np.full((n, k), -1, np.int64), np.zeros((n, k, 3))
+    hist = (np.full((n, k), -1, np.int64), np.zeros((n, k, kernels.HIST)),
+            np.full((n, k), -1, np.int64), np.zeros((n, k, kernels.HIST)))
     flags = np.zeros(3, np.int64)
-    common = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass, s.material_type,
-              t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
-              t.rolling_model, sim.dt)
-    hist = (np.full((n, k), -1, np.int64), np.zeros((n, k, 3)), partners, xi, force, torque,
-            np.zeros(6), 0.5, flags)
+    spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass, s.material_type,
+               s.body)
+    pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction, t.rolling_model,
+            t.rolling_damping)
+    grid = sim._grid
     if brute:
-        kernels.particle_forces_brute(*common, *hist)
-    else:
-        kernels.build_cells(s.position, sim._cell_size, sim._origin, sim._dims,
-                            sim._cell_start, sim._cell_next)
-        kernels.particle_forces(*common, sim._cell_size, sim._origin, sim._dims,
-                                sim._cell_start, sim._cell_next, *hist)
+        grid = (1.0, np.zeros(3), np.ones(3, np.int64), np.zeros(1, np.int64),
+                np.zeros(n, np.int64))
+    kernels.build_cells(s.position, *grid)
+    kernels.particle_forces(spheres, pair, hist, sim.dt, grid, force, torque, 0.5, flags)
     assert flags[0] == kernels.OK
+    partners = hist[2]
     pairs = {(i, j) for i in range(n) for j in partners[i] if j >= 0}
     return force, torque, pairs
 
 
-@pytest.mark.parametrize("rolling", ["standard", "cdt_relative"])
+@pytest.mark.parametrize("rolling", ["standard", "cdt_relative", "epsd"])
 def test_cell_list_finds_exactly_the_brute_force_contacts(rolling):
     sim = Simulation(model(mu_s=0.4, mu_r=0.05, rolling=rolling), random_cluster(), [],
                      gravity=(0, 0, 0))
@@ -89,7 +91,7 @@ def test_bad_engine_input_meets_clear_errors():
         HertzMindlin((SOY, ACRYLIC), model().interactions, rolling="magic").tables()
     with pytest.raises(ConfigError, match="not in this model"):
         Simulation(model(), state, [Plane((0, 0, 0), (0, 0, 1), "structural_steel")])
-    with pytest.raises(ConfigError, match="non-zero vector"):
+    with pytest.raises(ConfigError, match="must be a non-zero finite vector"):
         Plane((0, 0, 0), (0, 0, 0), "acrylic")
 
 

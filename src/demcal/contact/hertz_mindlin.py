@@ -32,6 +32,10 @@ ROLLING_MODELS = {
     # LIGGGHTS' cdt: tau = -mu_r (k_n delta) R* w_r/|w_r|, w_r = w_i - w_j with its normal
     # (torsion) part removed; k_n delta is the elastic normal force.
     "cdt_relative": kernels.ROLL_CDT,
+    # Ai et al. (2011) elastic-plastic spring-dashpot, as LIGGGHTS' epsd: a spring torque
+    # M += k_r w_r dt, k_r = 2.25 k_n mu_r^2 R*^2, capped at mu_r R* |F_n|, plus a dashpot
+    # eta_r 2 sqrt(I_r k_r) below the cap; a static pile holds still instead of chattering.
+    "epsd": kernels.ROLL_EPSD,
 }
 
 
@@ -64,6 +68,7 @@ class PairTables:
     static_friction: np.ndarray
     rolling_friction: np.ndarray
     rolling_model: int
+    rolling_damping: float  # epsd dashpot ratio eta_r
 
     def type_of(self, name: str) -> int:
         try:
@@ -84,11 +89,16 @@ class HertzMindlin:
     materials: tuple[Material, ...]
     interactions: tuple[Interaction, ...]
     rolling: str = "standard"
+    # epsd's viscous ratio eta_r; 0.3 is the value Ai et al. (2011) recommend and use
+    rolling_damping: float = 0.3
 
     def tables(self) -> PairTables:
         if self.rolling not in ROLLING_MODELS:
             raise ConfigError(f"rolling = {self.rolling!r}: unknown rolling model "
                               f"(allowed: {', '.join(ROLLING_MODELS)})")
+        if not 0.0 <= self.rolling_damping <= 1.0:
+            raise ConfigError(f"rolling_damping = {self.rolling_damping}: must be in [0, 1] "
+                              "(the epsd dashpot ratio eta_r)")
         names = tuple(m.name for m in self.materials)
         if len(set(names)) != len(names):
             raise ConfigError(f"materials {names}: each material may appear once")
@@ -110,7 +120,8 @@ class HertzMindlin:
                 beta[i, j] = damping_beta(inter.restitution)
                 mu_s[i, j] = inter.static_friction
                 mu_r[i, j] = inter.rolling_friction
-        return PairTables(names, e_star, g_star, beta, mu_s, mu_r, ROLLING_MODELS[self.rolling])
+        return PairTables(names, e_star, g_star, beta, mu_s, mu_r, ROLLING_MODELS[self.rolling],
+                          float(self.rolling_damping))
 
 
 def rayleigh_time_step(radius: float, density: float, shear_modulus: float,

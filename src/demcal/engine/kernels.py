@@ -1,9 +1,21 @@
-"""Compiled kernels: Hertz-Mindlin contact, plane walls, velocity-Verlet steps.
+"""Compiled kernels: Hertz-Mindlin contact, walls, clumps, velocity-Verlet steps.
 
-Flat arrays only (positions ``pos`` (N, 3), velocities ``vel``, spins ``omg``, radii
-``rad``, inverse masses and inertias, material types ``mtype``); pair parameters come as
-(n_types, n_types) tables so one compilation serves every parameter set. Symbols as in
-``demcal.contact.hertz_mindlin``. No allocation inside the step loop.
+Flat arrays only, bundled in tuples so signatures stay short:
+
+- spheres ``S = (pos, vel, omg, rad, mass, mtype, body)``: ``mass`` is the mass of the body a
+  sphere belongs to (its own, or its clump's: the m* of its contacts), ``body`` the clump
+  index or -1 for a free sphere. Kernels read the velocity estimate of the step in ``vel``.
+- pair tables ``T = (e_star, g_star, beta, mu_s, mu_r, rolling, eta_r)``: (n_types, n_types)
+  arrays so one compilation serves every parameter set, the rolling law's id and the epsd
+  dashpot ratio.
+- contact history ``H = (old_partner, old_hist, new_partner, new_hist)``: per sphere,
+  ``max_contacts`` slots of a partner index and ``HIST`` numbers: the tangential
+  displacement (0:3), the rolling-spring torque of ``epsd`` (3:6) and the last contact force
+  on the sphere (6:9, for observers).
+- walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
+  cylinder, triangle), see ``closest_point``.
+
+Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop.
 """
 
 from __future__ import annotations
@@ -15,8 +27,18 @@ import numpy as np
 from demcal.engine.jit import njit
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
+HIST = 9  # numbers kept per contact
+
 ROLL_STANDARD = 0
 ROLL_CDT = 1
+ROLL_EPSD = 2
+
+# Wall element kinds and their ``geom`` rows.
+PLANE = 0  # point (0:3), unit normal to the particles' side (3:6); a half-space
+PLATE = 1  # centre (0:3), unit normal (3:6), unit in-plane axis u (6:9), half sizes (9, 10)
+CYLINDER = 2  # base centre (0:3), unit axis (3:6), radius (6), height (7); a thin open shell
+TRIANGLE = 3  # vertices a (0:3), b (3:6), c (6:9); two-sided
+GEOM = 12
 
 # Error flags (flags[0] = code, flags[1] = particle, flags[2] = step).
 OK = 0
@@ -24,6 +46,7 @@ HISTORY_OVERFLOW = 1
 NOT_FINITE = 2
 TOO_FAST = 3
 DEEP_OVERLAP = 4
+WALL_OVERFLOW = 5
 
 
 @njit(inline="always")
@@ -31,14 +54,19 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit(inline="always")
-def contact_force(delta, nx, ny, nz, vx, vy, vz, xi, e_star, g_star, beta, mu_s,
-                  r_eff, m_eff, dt):
-    """Normal force magnitude and tangential force on body i of one contact.
+@njit
+def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r_cj,
+            r_eff, m_eff, i_roll, e_star, g_star, beta, mu_s, mu_r, rolling, eta_r, dt,
+            x0, x1, x2, m0, m1, m2):
+    """One Hertz-Mindlin contact: force on body i and rolling torques, scalars in and out.
 
-    ``n`` points from i to j; ``v`` is the velocity of i relative to j at the contact point;
-    ``xi`` (3,) the tangential displacement history, updated in place.
-    Returns (f_n, elastic f_n, ft_x, ft_y, ft_z); the force on i is -f_n n + f_t.
+    ``n`` points from i to j; ``v`` is the velocity of i relative to j at the contact point,
+    ``w`` the spins; ``x`` the tangential displacement history, ``m`` the epsd rolling
+    spring, ``i_roll`` its rolling inertia and ``eta_r`` its dashpot ratio. Returns
+    (force on i (3), rolling torque on i (3) and on j (3), new x (3),
+    new m (3), f_t (3)); the torque of f_t about i's centre is r_ci n x f_t (the caller adds
+    it). Scalars only: an array passed in or out on this per-contact path costs reference
+    counting, measured at 20x the arithmetic.
     """
     sqrt_rd = math.sqrt(r_eff * delta)
     s_n = 2.0 * e_star * sqrt_rd
@@ -49,70 +77,79 @@ def contact_force(delta, nx, ny, nz, vx, vy, vz, xi, e_star, g_star, beta, mu_s,
     # tangential relative velocity
     tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
     # keep the history in the current tangent plane, at constant length
-    old = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2)
+    old = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     if old > 0.0:
-        d = xi[0] * nx + xi[1] * ny + xi[2] * nz
-        xi[0] -= d * nx
-        xi[1] -= d * ny
-        xi[2] -= d * nz
-        new = math.sqrt(xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2)
+        d = x0 * nx + x1 * ny + x2 * nz
+        x0, x1, x2 = x0 - d * nx, x1 - d * ny, x2 - d * nz
+        new = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
         if new > 0.0:
-            scale = old / new
-            xi[0] *= scale
-            xi[1] *= scale
-            xi[2] *= scale
-    xi[0] += tx * dt
-    xi[1] += ty * dt
-    xi[2] += tz * dt
-    fx, fy, fz = -s_t * xi[0], -s_t * xi[1], -s_t * xi[2]
+            x0, x1, x2 = x0 * old / new, x1 * old / new, x2 * old / new
+    x0, x1, x2 = x0 + tx * dt, x1 + ty * dt, x2 + tz * dt
+    fx, fy, fz = -s_t * x0, -s_t * x1, -s_t * x2
     f_el_t = math.sqrt(fx * fx + fy * fy + fz * fz)
     f_max = mu_s * abs(f_n)
     if f_el_t > f_max:
         # sliding: the spring stretches no further than the Coulomb limit
         ratio = f_max / f_el_t
-        xi[0] *= ratio
-        xi[1] *= ratio
-        xi[2] *= ratio
+        x0, x1, x2 = x0 * ratio, x1 * ratio, x2 * ratio
         fx, fy, fz = fx * ratio, fy * ratio, fz * ratio
     else:
         g_t = 2.0 * SQRT_5_6 * beta * math.sqrt(s_t * m_eff)
-        fx -= g_t * tx
-        fy -= g_t * ty
-        fz -= g_t * tz
-    return f_n, f_el, fx, fy, fz
+        fx, fy, fz = fx - g_t * tx, fy - g_t * ty, fz - g_t * tz
+    ti0, ti1, ti2, tj0, tj1, tj2, m0, m1, m2 = rolling_torque(
+        rolling, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz, wix, wiy, wiz,
+        wjx, wjy, wjz, m0, m1, m2, i_roll, eta_r, dt)
+    return (-f_n * nx + fx, -f_n * ny + fy, -f_n * nz + fz, ti0, ti1, ti2, tj0, tj1, tj2,
+            x0, x1, x2, m0, m1, m2, fx, fy, fz)
 
 
 @njit(inline="always")
-def rolling_torque(model, mu_r, f_n, f_el, r_eff, r_ci, r_cj, nx, ny, nz,
-                   wix, wiy, wiz, wjx, wjy, wjz, out):
-    """Rolling-resistance torques on i (out[0:3]) and j (out[3:6]).
+def rolling_torque(model, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz,
+                   wix, wiy, wiz, wjx, wjy, wjz, m0, m1, m2, i_roll, eta_r, dt):
+    """Rolling-resistance torques on i and j, and the epsd spring (m0, m1, m2) after.
 
     standard (EDEM): tau_i = -mu_r |F_n| R_ci w_i/|w_i|, tau_j likewise with w_j.
     cdt (LIGGGHTS): w_r = (w_i - w_j) without its normal part; tau_i = -mu_r F_el R* w_r/|w_r|.
+    epsd (Ai et al. 2011, as LIGGGHTS' epsd): spring M += k_r w_r dt with
+    k_r = 2.25 k_n mu_r^2 R*^2, k_n = F_el / delta, |M| <= mu_r R* |F_n|; below that limit a
+    dashpot -eta_r 2 sqrt(I_r k_r) w_r is added; tau_i = -M - dashpot.
     """
-    for k in range(6):
-        out[k] = 0.0
     if mu_r == 0.0:
-        return
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, m0, m1, m2
     if model == ROLL_STANDARD:
-        wi = math.sqrt(wix * wix + wiy * wiy + wiz * wiz)
-        if wi > 0.0:
-            s = -mu_r * abs(f_n) * r_ci / wi
-            out[0], out[1], out[2] = s * wix, s * wiy, s * wiz
-        wj = math.sqrt(wjx * wjx + wjy * wjy + wjz * wjz)
-        if wj > 0.0 and r_cj > 0.0:
-            s = -mu_r * abs(f_n) * r_cj / wj
-            out[3], out[4], out[5] = s * wjx, s * wjy, s * wjz
-    else:
-        rx, ry, rz = wix - wjx, wiy - wjy, wiz - wjz
-        d = rx * nx + ry * ny + rz * nz
-        rx, ry, rz = rx - d * nx, ry - d * ny, rz - d * nz
-        w = math.sqrt(rx * rx + ry * ry + rz * rz)
+        ti0 = ti1 = ti2 = tj0 = tj1 = tj2 = 0.0
+        w = math.sqrt(wix * wix + wiy * wiy + wiz * wiz)
         if w > 0.0:
-            s = -mu_r * f_el * r_eff / w
-            out[0], out[1], out[2] = s * rx, s * ry, s * rz
-            out[3], out[4], out[5] = -s * rx, -s * ry, -s * rz
+            s = -mu_r * abs(f_n) * r_ci / w
+            ti0, ti1, ti2 = s * wix, s * wiy, s * wiz
+        w = math.sqrt(wjx * wjx + wjy * wjy + wjz * wjz)
+        if w > 0.0 and r_cj > 0.0:
+            s = -mu_r * abs(f_n) * r_cj / w
+            tj0, tj1, tj2 = s * wjx, s * wjy, s * wjz
+        return ti0, ti1, ti2, tj0, tj1, tj2, m0, m1, m2
+    rx, ry, rz = wix - wjx, wiy - wjy, wiz - wjz
+    d = rx * nx + ry * ny + rz * nz
+    rx, ry, rz = rx - d * nx, ry - d * ny, rz - d * nz
+    if model == ROLL_CDT:
+        w = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if w == 0.0:
+            return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, m0, m1, m2
+        s = -mu_r * f_el * r_eff / w
+        return s * rx, s * ry, s * rz, -s * rx, -s * ry, -s * rz, m0, m1, m2
+    k_r = 2.25 * (f_el / delta) * mu_r * mu_r * r_eff * r_eff
+    m0, m1, m2 = m0 + k_r * rx * dt, m1 + k_r * ry * dt, m2 + k_r * rz * dt
+    m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    m_max = mu_r * r_eff * abs(f_n)
+    c = 0.0
+    if m > m_max:  # fully mobilised: plastic rolling, no dashpot
+        m0, m1, m2 = m0 * m_max / m, m1 * m_max / m, m2 * m_max / m
+    else:
+        c = eta_r * 2.0 * math.sqrt(i_roll * k_r)
+    t0, t1, t2 = m0 + c * rx, m1 + c * ry, m2 + c * rz
+    return -t0, -t1, -t2, t0, t1, t2, m0, m1, m2
 
+
+# ---------------------------------------------------------------- particle-particle contacts
 
 @njit
 def build_cells(pos, cell_size, origin, dims, cell_start, cell_next):
@@ -139,24 +176,21 @@ def _cell_of(x, y, z, cell_size, origin, dims):
     return (ix * dims[1] + iy) * dims[2] + iz
 
 
-@njit(inline="always")
-def _find_slot(partners, i, j):
-    for k in range(partners.shape[1]):
-        if partners[i, k] == j:
-            return k
-    return -1
-
-
 @njit
-def particle_forces(pos, vel, omg, rad, mass, mtype, e_star, g_star, beta, mu_s, mu_r,
-                    rolling, dt, cell_size, origin, dims, cell_start, cell_next,
-                    old_partner, old_xi, new_partner, new_xi, force, torque, roll, max_overlap,
-                    flags):
-    """Add particle-particle contact forces and torques; roll the history to new_*."""
-    n = pos.shape[0]
+def particle_forces(S, T, H, dt, grid, force, torque, max_overlap, flags):
+    """Add particle-particle contact forces and torques; roll the history to H's new half.
+
+    ``grid = (cell_size, origin, dims, cell_start, cell_next)``, built by ``build_cells``;
+    a grid of one cell makes this the all-pairs oracle of the neighbour-search tests.
+    Every array is unpacked here, once: on the per-pair path arrays are only indexed.
+    """
+    cell_size, origin, dims, cell_start, cell_next = grid
+    pos, vel, omg, rad, mass, mtype, body = S
+    e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
+    old_partner, old_hist, new_partner, new_hist = H
     max_c = new_partner.shape[1]
     new_partner[:, :] = -1
-    for i in range(n):
+    for i in range(pos.shape[0]):
         count = 0
         ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], cell_size, origin, dims)
         for ox in range(-1, 2):
@@ -173,221 +207,507 @@ def particle_forces(pos, vel, omg, rad, mass, mtype, e_star, g_star, beta, mu_s,
                         continue
                     j = cell_start[(cx * dims[1] + cy) * dims[2] + cz]
                     while j >= 0:
-                        # test the distance before _pair: the full contact only for overlaps
-                        _, _, _, d2, rsum = _separation(pos, rad, i, j)
-                        if j > i and d2 < rsum * rsum:
-                            count = _pair(i, j, count, max_c, pos, vel, omg, rad, mass, mtype,
-                                          e_star, g_star, beta, mu_s, mu_r, rolling, dt,
-                                          old_partner, old_xi, new_partner, new_xi, force,
-                                          torque, roll, max_overlap, flags)
-                            if flags[0] != OK:
-                                return
+                        # the cheap test first: false for most of the ~30 candidates
+                        dx = pos[j, 0] - pos[i, 0]
+                        dy = pos[j, 1] - pos[i, 1]
+                        dz = pos[j, 2] - pos[i, 2]
+                        rsum = rad[i] + rad[j]
+                        dist2 = dx * dx + dy * dy + dz * dz
+                        if (j <= i or dist2 >= rsum * rsum
+                                or (body[i] >= 0 and body[i] == body[j])):
+                            j = cell_next[j]
+                            continue
+                        if count >= max_c:
+                            flags[0], flags[1] = HISTORY_OVERFLOW, i
+                            return
+                        dist = math.sqrt(dist2)
+                        nx, ny, nz = dx / dist, dy / dist, dz / dist
+                        delta = rsum - dist
+                        if delta > max_overlap * min(rad[i], rad[j]):
+                            flags[0], flags[1] = DEEP_OVERLAP, i
+                            return
+                        r_ci = rad[i] - 0.5 * delta
+                        r_cj = rad[j] - 0.5 * delta
+                        # velocity of i relative to j at the contact point
+                        a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
+                        b0, b1, b2 = _cross(omg[j, 0], omg[j, 1], omg[j, 2], nx, ny, nz)
+                        vx = vel[i, 0] - vel[j, 0] + r_ci * a0 + r_cj * b0
+                        vy = vel[i, 1] - vel[j, 1] + r_ci * a1 + r_cj * b1
+                        vz = vel[i, 2] - vel[j, 2] + r_ci * a2 + r_cj * b2
+                        old = _find_slot(old_partner, i, j)
+                        h = _history(old_hist, i, old)
+                        ti, tj = mtype[i], mtype[j]
+                        # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
+                        ai, aj = mass[i] * rad[i] ** 2, mass[j] * rad[j] ** 2
+                        out = contact(
+                            delta, nx, ny, nz, vx, vy, vz, omg[i, 0], omg[i, 1], omg[i, 2],
+                            omg[j, 0], omg[j, 1], omg[j, 2], r_ci, r_cj,
+                            rad[i] * rad[j] / rsum, mass[i] * mass[j] / (mass[i] + mass[j]),
+                            1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
+                            beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
+                            h[0], h[1], h[2], h[3], h[4], h[5])
+                        new_partner[i, count] = j
+                        _keep(new_hist, i, count, out)
+                        c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
+                        for k in range(3):
+                            force[i, k] += out[k]
+                            force[j, k] -= out[k]
+                        torque[i, 0] += r_ci * c0 + out[3]
+                        torque[i, 1] += r_ci * c1 + out[4]
+                        torque[i, 2] += r_ci * c2 + out[5]
+                        torque[j, 0] += r_cj * c0 + out[6]
+                        torque[j, 1] += r_cj * c1 + out[7]
+                        torque[j, 2] += r_cj * c2 + out[8]
+                        count += 1
                         j = cell_next[j]
 
 
+@njit(inline="always")
+def _find_slot(partners, i, j):
+    for k in range(partners.shape[1]):
+        if partners[i, k] == j:
+            return k
+    return -1
+
+
+@njit(inline="always")
+def _history(hist, i, slot):
+    """The six history numbers of a contact slot (zeros for a new contact)."""
+    if slot < 0:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+    return (hist[i, slot, 0], hist[i, slot, 1], hist[i, slot, 2], hist[i, slot, 3],
+            hist[i, slot, 4], hist[i, slot, 5])
+
+
+@njit(inline="always")
+def _keep(hist, i, slot, out):
+    """Store a contact's new history (out[9:15]) and force on i (out[0:3])."""
+    for k in range(6):
+        hist[i, slot, k] = out[9 + k]
+    for k in range(3):
+        hist[i, slot, 6 + k] = out[k]
+
+
+# ---------------------------------------------------------------- walls
+
+@njit(inline="always")
+def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
+    ex, ey, ez = bx - ax, by - ay, bz - az
+    t = ((px - ax) * ex + (py - ay) * ey + (pz - az) * ez) / (ex * ex + ey * ey + ez * ez)
+    t = min(max(t, 0.0), 1.0)
+    return ax + t * ex, ay + t * ey, az + t * ez
+
+
 @njit
-def particle_forces_brute(pos, vel, omg, rad, mass, mtype, e_star, g_star, beta, mu_s, mu_r,
-                          rolling, dt, old_partner, old_xi, new_partner, new_xi, force,
-                          torque, roll, max_overlap, flags):
-    """All-pairs twin of ``particle_forces``: the oracle of the neighbour-search tests."""
-    n = pos.shape[0]
-    max_c = new_partner.shape[1]
-    new_partner[:, :] = -1
-    for i in range(n):
-        count = 0
-        for j in range(i + 1, n):
-            _, _, _, d2, rsum = _separation(pos, rad, i, j)
-            if d2 < rsum * rsum:
-                count = _pair(i, j, count, max_c, pos, vel, omg, rad, mass, mtype, e_star,
-                              g_star, beta, mu_s, mu_r, rolling, dt, old_partner, old_xi,
-                              new_partner, new_xi, force, torque, roll, max_overlap, flags)
-                if flags[0] != OK:
-                    return
+def closest_point(kind, g, w, px, py, pz):
+    """Closest point of wall element ``g[w]`` (of ``kind``) to p, and whether it lies on a
+    face (not an edge or vertex).
+
+    For a PLANE the "closest point" is the foot of the perpendicular; the caller measures
+    the signed height so that a half-space pushes particles out from behind as well.
+    """
+    if kind == PLANE:
+        h = (px - g[w, 0]) * g[w, 3] + (py - g[w, 1]) * g[w, 4] + (pz - g[w, 2]) * g[w, 5]
+        return px - h * g[w, 3], py - h * g[w, 4], pz - h * g[w, 5], True
+    if kind == PLATE:
+        rx, ry, rz = px - g[w, 0], py - g[w, 1], pz - g[w, 2]
+        vx, vy, vz = _cross(g[w, 3], g[w, 4], g[w, 5], g[w, 6], g[w, 7], g[w, 8])
+        u = rx * g[w, 6] + ry * g[w, 7] + rz * g[w, 8]
+        v = rx * vx + ry * vy + rz * vz
+        uc, vc = min(max(u, -g[w, 9]), g[w, 9]), min(max(v, -g[w, 10]), g[w, 10])
+        face = uc == u and vc == v
+        return (g[w, 0] + uc * g[w, 6] + vc * vx, g[w, 1] + uc * g[w, 7] + vc * vy,
+                g[w, 2] + uc * g[w, 8] + vc * vz, face)
+    if kind == CYLINDER:
+        rx, ry, rz = px - g[w, 0], py - g[w, 1], pz - g[w, 2]
+        t = rx * g[w, 3] + ry * g[w, 4] + rz * g[w, 5]
+        qx, qy, qz = rx - t * g[w, 3], ry - t * g[w, 4], rz - t * g[w, 5]
+        q = math.sqrt(qx * qx + qy * qy + qz * qz)
+        if q == 0.0:  # on the axis: every direction is as close; take one normal to it
+            ax = 1.0 if abs(g[w, 3]) < 0.9 else 0.0
+            qx, qy, qz = _cross(g[w, 3], g[w, 4], g[w, 5], ax, 1.0 - ax, 0.0)
+            q = math.sqrt(qx * qx + qy * qy + qz * qz)
+        tc = min(max(t, 0.0), g[w, 7])
+        s = g[w, 6] / q
+        return (g[w, 0] + tc * g[w, 3] + s * qx, g[w, 1] + tc * g[w, 4] + s * qy,
+                g[w, 2] + tc * g[w, 5] + s * qz, tc == t)
+    return _closest_on_triangle(g, w, px, py, pz)
 
 
 @njit(inline="always")
-def _separation(pos, rad, i, j):
-    """Vector from i to j, its squared length and the sum of the radii."""
-    dx = pos[j, 0] - pos[i, 0]
-    dy = pos[j, 1] - pos[i, 1]
-    dz = pos[j, 2] - pos[i, 2]
-    return dx, dy, dz, dx * dx + dy * dy + dz * dz, rad[i] + rad[j]
+def _closest_on_triangle(g, w, px, py, pz):
+    """Ericson, Real-Time Collision Detection (2005) 5.1.5, by Voronoi regions."""
+    ax, ay, az = g[w, 0], g[w, 1], g[w, 2]
+    bx, by, bz = g[w, 3], g[w, 4], g[w, 5]
+    cx, cy, cz = g[w, 6], g[w, 7], g[w, 8]
+    abx, aby, abz = bx - ax, by - ay, bz - az
+    acx, acy, acz = cx - ax, cy - ay, cz - az
+    apx, apy, apz = px - ax, py - ay, pz - az
+    d1 = abx * apx + aby * apy + abz * apz
+    d2 = acx * apx + acy * apy + acz * apz
+    if d1 <= 0.0 and d2 <= 0.0:
+        return ax, ay, az, False
+    bpx, bpy, bpz = px - bx, py - by, pz - bz
+    d3 = abx * bpx + aby * bpy + abz * bpz
+    d4 = acx * bpx + acy * bpy + acz * bpz
+    if d3 >= 0.0 and d4 <= d3:
+        return bx, by, bz, False
+    vc = d1 * d4 - d3 * d2
+    if vc <= 0.0 and d1 >= 0.0 and d3 <= 0.0:
+        x, y, z = _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz)
+        return x, y, z, False
+    cpx, cpy, cpz = px - cx, py - cy, pz - cz
+    d5 = abx * cpx + aby * cpy + abz * cpz
+    d6 = acx * cpx + acy * cpy + acz * cpz
+    if d6 >= 0.0 and d5 <= d6:
+        return cx, cy, cz, False
+    vb = d5 * d2 - d1 * d6
+    if vb <= 0.0 and d2 >= 0.0 and d6 <= 0.0:
+        x, y, z = _closest_on_segment(px, py, pz, ax, ay, az, cx, cy, cz)
+        return x, y, z, False
+    va = d3 * d6 - d5 * d4
+    if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
+        x, y, z = _closest_on_segment(px, py, pz, bx, by, bz, cx, cy, cz)
+        return x, y, z, False
+    denom = 1.0 / (va + vb + vc)
+    v = vb * denom
+    w = vc * denom
+    return (ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w, True)
 
 
 @njit(inline="always")
-def _pair(i, j, count, max_c, pos, vel, omg, rad, mass, mtype, e_star, g_star, beta, mu_s,
-          mu_r, rolling, dt, old_partner, old_xi, new_partner, new_xi, force, torque, roll,
-          max_overlap, flags):
-    """Forces of the pair i < j, which the caller found overlapping. (Numba inlines at most
-    this many arguments, so the separation is recomputed here rather than passed in.)"""
-    dx, dy, dz, dist2, rsum = _separation(pos, rad, i, j)
-    if count >= max_c:
-        flags[0], flags[1] = HISTORY_OVERFLOW, i
-        return count
-    dist = math.sqrt(dist2)
-    nx, ny, nz = dx / dist, dy / dist, dz / dist
-    delta = rsum - dist
-    if delta > max_overlap * min(rad[i], rad[j]):
-        flags[0], flags[1] = DEEP_OVERLAP, i
-        return count
-    r_ci = rad[i] - 0.5 * delta
-    r_cj = rad[j] - 0.5 * delta
-    # velocity of i relative to j at the contact point
-    a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
-    b0, b1, b2 = _cross(omg[j, 0], omg[j, 1], omg[j, 2], nx, ny, nz)
-    vx = vel[i, 0] - vel[j, 0] + r_ci * a0 + r_cj * b0
-    vy = vel[i, 1] - vel[j, 1] + r_ci * a1 + r_cj * b1
-    vz = vel[i, 2] - vel[j, 2] + r_ci * a2 + r_cj * b2
-    slot = _find_slot(old_partner, i, j)
-    xi = new_xi[i, count]
-    if slot >= 0:
-        xi[0], xi[1], xi[2] = old_xi[i, slot, 0], old_xi[i, slot, 1], old_xi[i, slot, 2]
+def _wall_gap(kind, g, w, px, py, pz):
+    """(distance or signed height from p to the element, closest point, on a face)."""
+    cx, cy, cz, face = closest_point(kind, g, w, px, py, pz)
+    if kind == PLANE:
+        h = (px - g[w, 0]) * g[w, 3] + (py - g[w, 1]) * g[w, 4] + (pz - g[w, 2]) * g[w, 5]
     else:
-        xi[0], xi[1], xi[2] = 0.0, 0.0, 0.0
-    new_partner[i, count] = j
-    ti, tj = mtype[i], mtype[j]
-    r_eff = rad[i] * rad[j] / rsum
-    m_eff = mass[i] * mass[j] / (mass[i] + mass[j])
-    f_n, f_el, fx, fy, fz = contact_force(delta, nx, ny, nz, vx, vy, vz, xi, e_star[ti, tj],
-                                          g_star[ti, tj], beta[ti, tj], mu_s[ti, tj],
-                                          r_eff, m_eff, dt)
-    fix, fiy, fiz = -f_n * nx + fx, -f_n * ny + fy, -f_n * nz + fz
-    force[i, 0] += fix
-    force[i, 1] += fiy
-    force[i, 2] += fiz
-    force[j, 0] -= fix
-    force[j, 1] -= fiy
-    force[j, 2] -= fiz
-    c0, c1, c2 = _cross(nx, ny, nz, fx, fy, fz)
-    rolling_torque(rolling, mu_r[ti, tj], f_n, f_el, r_eff, r_ci, r_cj, nx, ny, nz,
-                   omg[i, 0], omg[i, 1], omg[i, 2], omg[j, 0], omg[j, 1], omg[j, 2], roll)
-    torque[i, 0] += r_ci * c0 + roll[0]
-    torque[i, 1] += r_ci * c1 + roll[1]
-    torque[i, 2] += r_ci * c2 + roll[2]
-    torque[j, 0] += r_cj * c0 + roll[3]
-    torque[j, 1] += r_cj * c1 + roll[4]
-    torque[j, 2] += r_cj * c2 + roll[5]
-    return count + 1
+        h = math.sqrt((px - cx) ** 2 + (py - cy) ** 2 + (pz - cz) ** 2)
+    return h, cx, cy, cz, face
 
 
 @njit
-def plane_forces(pos, vel, omg, rad, mass, mtype, e_star, g_star, beta, mu_s, mu_r, rolling,
-                 dt, plane_point, plane_normal, plane_vel, plane_type, wall_xi, force, torque,
-                 roll):
-    """Add forces of infinite planes; ``plane_normal`` points into the particles' side."""
+def build_wall_candidates(pos, rad, W, skin, cand, ref_pos, wall_shift, flags):
+    """Per sphere, the wall elements within its radius plus ``skin``: a Verlet list that stays
+    valid while particles and walls together move less than ``skin / 2``."""
+    kind, geom = W[0], W[1]
+    cand[:, :] = -1
     for i in range(pos.shape[0]):
-        for w in range(plane_point.shape[0]):
-            wx, wy, wz = plane_normal[w, 0], plane_normal[w, 1], plane_normal[w, 2]
-            h = ((pos[i, 0] - plane_point[w, 0]) * wx + (pos[i, 1] - plane_point[w, 1]) * wy
-                 + (pos[i, 2] - plane_point[w, 2]) * wz)
-            delta = rad[i] - h
-            xi = wall_xi[i, w]
-            if delta <= 0.0:
-                xi[0], xi[1], xi[2] = 0.0, 0.0, 0.0
+        count = 0
+        for w in range(kind.shape[0]):
+            h = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])[0]
+            if h < rad[i] + skin:
+                if count >= cand.shape[1]:
+                    flags[0], flags[1] = WALL_OVERFLOW, i
+                    return
+                cand[i, count] = w
+                count += 1
+        for k in range(3):
+            ref_pos[i, k] = pos[i, k]
+    wall_shift[:] = 0.0
+
+
+@njit
+def wall_forces(S, T, W, H, dt, cand, scratch, force, torque, wall_load, max_overlap, flags):
+    """Add the forces of the wall elements in each sphere's candidate list.
+
+    A mesh is one ``group``: a sphere touching a face of it ignores its edge and vertex
+    contacts there (they are the same contact seen from the neighbouring triangle), and
+    coincident edge contacts count once. ``wall_load[group]`` receives the force on the wall.
+    """
+    pos, vel, omg, rad, mass, mtype, _body = S
+    e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
+    kind, geom, wvel, wtype, group = W
+    old_partner, old_hist, new_partner, new_hist = H
+    new_partner[:, :] = -1
+    for i in range(pos.shape[0]):
+        m = 0
+        for k in range(cand.shape[1]):
+            w = cand[i, k]
+            if w < 0:
+                break
+            h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
+            if h < rad[i]:
+                scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
+                scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
+                m += 1
+        count = 0
+        for a in range(m):
+            w = int(scratch[a, 0])
+            if scratch[a, 5] == 0.0 and _shadowed(scratch, a, m, group):
                 continue
-            nx, ny, nz = -wx, -wy, -wz  # from the particle to the wall
+            if count >= new_partner.shape[1]:
+                flags[0], flags[1] = HISTORY_OVERFLOW, i
+                return
+            h = scratch[a, 4]
+            delta = rad[i] - h
+            if delta > max_overlap * rad[i]:
+                flags[0], flags[1] = DEEP_OVERLAP, i
+                return
+            if kind[w] == PLANE:
+                nx, ny, nz = -geom[w, 3], -geom[w, 4], -geom[w, 5]
+            else:
+                nx, ny, nz = ((scratch[a, 1] - pos[i, 0]) / h, (scratch[a, 2] - pos[i, 1]) / h,
+                              (scratch[a, 3] - pos[i, 2]) / h)
             r_ci = rad[i] - delta
             a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
-            vx = vel[i, 0] - plane_vel[w, 0] + r_ci * a0
-            vy = vel[i, 1] - plane_vel[w, 1] + r_ci * a1
-            vz = vel[i, 2] - plane_vel[w, 2] + r_ci * a2
-            ti, tw = mtype[i], plane_type[w]
-            f_n, f_el, fx, fy, fz = contact_force(delta, nx, ny, nz, vx, vy, vz, xi,
-                                                  e_star[ti, tw], g_star[ti, tw],
-                                                  beta[ti, tw], mu_s[ti, tw], rad[i],
-                                                  mass[i], dt)
-            force[i, 0] += -f_n * nx + fx
-            force[i, 1] += -f_n * ny + fy
-            force[i, 2] += -f_n * nz + fz
-            c0, c1, c2 = _cross(nx, ny, nz, fx, fy, fz)
-            rolling_torque(rolling, mu_r[ti, tw], f_n, f_el, rad[i], r_ci, 0.0, nx, ny, nz,
-                           omg[i, 0], omg[i, 1], omg[i, 2], 0.0, 0.0, 0.0, roll)
-            torque[i, 0] += r_ci * c0 + roll[0]
-            torque[i, 1] += r_ci * c1 + roll[1]
-            torque[i, 2] += r_ci * c2 + roll[2]
+            h = _history(old_hist, i, _find_slot(old_partner, i, w))
+            ti, tw = mtype[i], wtype[w]
+            out = contact(delta, nx, ny, nz, vel[i, 0] + r_ci * a0 - wvel[w, 0],
+                          vel[i, 1] + r_ci * a1 - wvel[w, 1], vel[i, 2] + r_ci * a2 - wvel[w, 2],
+                          omg[i, 0], omg[i, 1], omg[i, 2], 0.0, 0.0, 0.0, r_ci, 0.0, rad[i],
+                          mass[i], 1.4 * mass[i] * rad[i] ** 2, e_star[ti, tw], g_star[ti, tw],
+                          beta[ti, tw], mu_s[ti, tw], mu_r[ti, tw], rolling, eta_r, dt,
+                          h[0], h[1], h[2], h[3], h[4], h[5])
+            new_partner[i, count] = w
+            _keep(new_hist, i, count, out)
+            count += 1
+            c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
+            torque[i, 0] += r_ci * c0 + out[3]
+            torque[i, 1] += r_ci * c1 + out[4]
+            torque[i, 2] += r_ci * c2 + out[5]
+            gr = group[w]
+            for k in range(3):
+                force[i, k] += out[k]
+                wall_load[gr, k] -= out[k]
 
+
+@njit(inline="always")
+def _shadowed(scratch, a, m, group):
+    """Whether the edge/vertex contact a repeats a face contact of the same group, or an
+    earlier edge contact at the same point."""
+    ga = group[int(scratch[a, 0])]
+    for b in range(m):
+        if b == a or group[int(scratch[b, 0])] != ga:
+            continue
+        if scratch[b, 5] == 1.0:
+            return True
+        if b < a:
+            d2 = ((scratch[a, 1] - scratch[b, 1]) ** 2 + (scratch[a, 2] - scratch[b, 2]) ** 2
+                  + (scratch[a, 3] - scratch[b, 3]) ** 2)
+            if d2 <= 1e-18 + 1e-12 * scratch[a, 4] ** 2:
+                return True
+    return False
+
+
+@njit(inline="always")
+def _move_walls(W, dt, wall_shift):
+    kind, geom, wvel = W[0], W[1], W[2]
+    for w in range(kind.shape[0]):
+        points = 3 if kind[w] == TRIANGLE else 1
+        for p in range(points):
+            for k in range(3):
+                geom[w, 3 * p + k] += dt * wvel[w, k]
+        wall_shift[w] += dt * math.sqrt(wvel[w, 0] ** 2 + wvel[w, 1] ** 2 + wvel[w, 2] ** 2)
+
+
+# ---------------------------------------------------------------- clumps
+
+@njit(inline="always")
+def _rotate(q, x, y, z):
+    """Rotate (x, y, z) by the unit quaternion q = (w, i, j, k)."""
+    w, a, b, c = q[0], q[1], q[2], q[3]
+    tx, ty, tz = 2.0 * (b * z - c * y), 2.0 * (c * x - a * z), 2.0 * (a * y - b * x)
+    return (x + w * tx + b * tz - c * ty, y + w * ty + c * tx - a * tz,
+            z + w * tz + a * ty - b * tx)
+
+
+@njit(inline="always")
+def _spin(q, inertia, lx, ly, lz):
+    """World angular velocity R I^-1 R^T L of a body with principal ``inertia``."""
+    qc = (q[0], -q[1], -q[2], -q[3])
+    bx, by, bz = _rotate(qc, lx, ly, lz)
+    return _rotate(q, bx / inertia[0], by / inertia[1], bz / inertia[2])
+
+
+@njit(inline="always")
+def _turn(q, wx, wy, wz, t, out):
+    """out = exp(w t / 2) q, normalised: q turned by the rotation vector w t."""
+    ang = math.sqrt(wx * wx + wy * wy + wz * wz) * t
+    if ang == 0.0:
+        out[:] = q
+        return
+    s = math.sin(0.5 * ang) / (ang / t)
+    c = math.cos(0.5 * ang)
+    rw, rx, ry, rz = c, s * wx, s * wy, s * wz
+    out[0] = rw * q[0] - rx * q[1] - ry * q[2] - rz * q[3]
+    out[1] = rw * q[1] + rx * q[0] + ry * q[3] - rz * q[2]
+    out[2] = rw * q[2] - rx * q[3] + ry * q[0] + rz * q[1]
+    out[3] = rw * q[3] + rx * q[2] - ry * q[1] + rz * q[0]
+    norm = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    for k in range(4):
+        out[k] /= norm
+
+
+@njit(inline="always")
+def _drift_clumps(C, dt, half, qtmp):
+    """Half kick with the last forces, move, and turn by the midpoint spin (L is constant
+    between kicks, so the turn is second order in dt)."""
+    cpos, cvel, cmom, cquat, cmass, cinertia, cforce, ctorque, _offset = C
+    for c in range(cpos.shape[0]):
+        for k in range(3):
+            cvel[c, k] += half * cforce[c, k] / cmass[c]
+            cmom[c, k] += half * ctorque[c, k]
+            cpos[c, k] += dt * cvel[c, k]
+        q = cquat[c]
+        wx, wy, wz = _spin(q, cinertia[c], cmom[c, 0], cmom[c, 1], cmom[c, 2])
+        _turn(q, wx, wy, wz, half, qtmp)
+        wx, wy, wz = _spin(qtmp, cinertia[c], cmom[c, 0], cmom[c, 1], cmom[c, 2])
+        _turn(q, wx, wy, wz, dt, qtmp)
+        q[:] = qtmp
+
+
+@njit(inline="always")
+def _place_members(C, body, pos, vel, omg, half, estimate):
+    """Member spheres follow their clumps: positions, and velocities at the clump's
+    current (``estimate``: plus half a step of the last forces) momentum."""
+    cpos, cvel, cmom, cquat, cmass, cinertia, cforce, ctorque, offset = C
+    for i in range(pos.shape[0]):
+        c = body[i]
+        if c < 0:
+            continue
+        q = cquat[c]
+        rx, ry, rz = _rotate(q, offset[i, 0], offset[i, 1], offset[i, 2])
+        pos[i, 0], pos[i, 1], pos[i, 2] = cpos[c, 0] + rx, cpos[c, 1] + ry, cpos[c, 2] + rz
+        s = half if estimate else 0.0
+        lx = cmom[c, 0] + s * ctorque[c, 0]
+        ly = cmom[c, 1] + s * ctorque[c, 1]
+        lz = cmom[c, 2] + s * ctorque[c, 2]
+        wx, wy, wz = _spin(q, cinertia[c], lx, ly, lz)
+        ux, uy, uz = _cross(wx, wy, wz, rx, ry, rz)
+        inv_m = s / cmass[c]
+        vel[i, 0] = cvel[c, 0] + inv_m * cforce[c, 0] + ux
+        vel[i, 1] = cvel[c, 1] + inv_m * cforce[c, 1] + uy
+        vel[i, 2] = cvel[c, 2] + inv_m * cforce[c, 2] + uz
+        omg[i, 0], omg[i, 1], omg[i, 2] = wx, wy, wz
+
+
+@njit(inline="always")
+def _gather_clumps(C, body, pos, force, torque, gravity):
+    """Clump force and torque about its centre: gravity plus its members' contacts."""
+    cpos, _cvel, _cmom, _cquat, cmass, _cinertia, cforce, ctorque, _offset = C
+    for c in range(cpos.shape[0]):
+        for k in range(3):
+            cforce[c, k] = cmass[c] * gravity[k]
+            ctorque[c, k] = 0.0
+    for i in range(pos.shape[0]):
+        c = body[i]
+        if c < 0:
+            continue
+        rx, ry, rz = pos[i, 0] - cpos[c, 0], pos[i, 1] - cpos[c, 1], pos[i, 2] - cpos[c, 2]
+        t0, t1, t2 = _cross(rx, ry, rz, force[i, 0], force[i, 1], force[i, 2])
+        for k in range(3):
+            cforce[c, k] += force[i, k]
+        ctorque[c, 0] += t0 + torque[i, 0]
+        ctorque[c, 1] += t1 + torque[i, 1]
+        ctorque[c, 2] += t2 + torque[i, 2]
+
+
+# ---------------------------------------------------------------- the step loop
 
 @njit
-def run_steps(n_steps, step0, dt, gravity, pos, vel, omg, rad, mass, inv_inertia, mtype,
-              e_star, g_star, beta, mu_s, mu_r, rolling,
-              plane_point, plane_normal, plane_vel, plane_type, wall_xi,
-              cell_size, origin, dims, cell_start, cell_next,
-              partner_a, xi_a, partner_b, xi_b, force, torque, vel_est, omg_est, max_speed,
-              max_overlap, flags):
-    """Advance ``n_steps`` velocity-Verlet steps; returns how many buffer swaps were made.
+def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H, force, torque,
+              est, max_speed, max_overlap, flags):
+    """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made.
 
-    Loop order per step: half kick (v, w) -> drift x, walls -> forces (particles, planes,
-    gravity) -> half kick. Contact forces see the velocities at the new positions' time,
-    estimated as v(t+dt/2) + a(t) dt/2 (``vel_est``, ``omg_est``): damping and tangential
-    springs then act on the velocity of the same instant as the overlap, not half a step
-    earlier, which is what keeps the restitution right at coarse steps.
-    The contact history alternates between the a and b buffers;
-    the return value's parity tells the caller which one holds the latest history.
+    Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
+    velocity estimates -> forces (particles, walls, gravity; clumps gather their members')
+    -> half kick. Contact forces see the velocities at the new positions' time, estimated
+    as v(t+dt/2) + a(t) dt/2 (``est`` = (vel_est, omg_est)): damping and tangential springs
+    then act on the velocity of the same instant as the overlap, not half a step earlier,
+    which is what keeps the restitution right at coarse steps. The particle history
+    alternates between H's two buffers and the wall history between ``wall_hist``'s
+    (swapped by the caller when the step count is odd). ``WL = (hist, cand, scratch, ref,
+    shift, skin, load, impulse)``: wall history, candidate lists and their bookkeeping; the
+    force on each wall group at the last step (``load``) and its sum times dt (``impulse``).
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius.
     """
+    pos, vel, omg, rad, mass, mtype, body = S
+    wall_hist, wall_cand, wall_scratch, wall_ref, wall_shift, wall_skin, load, impulse = WL
+    vel_est, omg_est = est
+    S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
+    H_swap = (H[2], H[3], H[0], H[1])
+    WH_swap = (wall_hist[2], wall_hist[3], wall_hist[0], wall_hist[1])
     n = pos.shape[0]
-    roll = np.zeros(6)
-    swaps = 0
+    n_walls = W[0].shape[0]
+    has_clumps = C[0].shape[0] > 0
+    qtmp = np.zeros(4)
     half = 0.5 * dt
     for s in range(n_steps):
         for i in range(n):
+            if body[i] >= 0:
+                continue
             inv_m = 1.0 / mass[i]
             for k in range(3):
                 vel[i, k] += half * force[i, k] * inv_m
                 omg[i, k] += half * torque[i, k] * inv_inertia[i]
                 pos[i, k] += dt * vel[i, k]
-        for w in range(plane_point.shape[0]):
-            for k in range(3):
-                plane_point[w, k] += dt * plane_vel[w, k]
+        if has_clumps:
+            _drift_clumps(C, dt, half, qtmp)
+            _place_members(C, body, pos, vel_est, omg_est, half, True)
+        if n_walls > 0:
+            _move_walls(W, dt, wall_shift)
         for i in range(n):
+            free = body[i] < 0
             inv_m = 1.0 / mass[i]
             for k in range(3):
-                vel_est[i, k] = vel[i, k] + half * force[i, k] * inv_m
-                omg_est[i, k] = omg[i, k] + half * torque[i, k] * inv_inertia[i]
-                force[i, k] = mass[i] * gravity[k]
+                if free:
+                    vel_est[i, k] = vel[i, k] + half * force[i, k] * inv_m
+                    omg_est[i, k] = omg[i, k] + half * torque[i, k] * inv_inertia[i]
+                    force[i, k] = mass[i] * gravity[k]
+                else:
+                    force[i, k] = 0.0
                 torque[i, k] = 0.0
-        build_cells(pos, cell_size, origin, dims, cell_start, cell_next)
-        if swaps % 2 == 0:
-            particle_forces(pos, vel_est, omg_est, rad, mass, mtype, e_star, g_star, beta, mu_s,
-                            mu_r, rolling, dt, cell_size, origin, dims, cell_start, cell_next,
-                            partner_a, xi_a, partner_b, xi_b, force, torque, roll, max_overlap,
-                            flags)
-        else:
-            particle_forces(pos, vel_est, omg_est, rad, mass, mtype, e_star, g_star, beta, mu_s,
-                            mu_r, rolling, dt, cell_size, origin, dims, cell_start, cell_next,
-                            partner_b, xi_b, partner_a, xi_a, force, torque, roll, max_overlap,
-                            flags)
-        swaps += 1
-        plane_forces(pos, vel_est, omg_est, rad, mass, mtype, e_star, g_star, beta, mu_s, mu_r,
-                     rolling, dt, plane_point, plane_normal, plane_vel, plane_type, wall_xi, force,
-                     torque, roll)
+        build_cells(pos, grid[0], grid[1], grid[2], grid[3], grid[4])
+        odd = s % 2 == 1
+        particle_forces(S_est, T, H_swap if odd else H, dt, grid, force, torque, max_overlap,
+                        flags)
+        if n_walls > 0 and flags[0] == OK:
+            if _wall_list_stale(pos, wall_ref, wall_shift, wall_skin):
+                build_wall_candidates(pos, rad, W, wall_skin, wall_cand, wall_ref, wall_shift,
+                                      flags)
+            load[:, :] = 0.0
+            wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand,
+                        wall_scratch, force, torque, load, max_overlap, flags)
+            for g in range(load.shape[0]):
+                for k in range(3):
+                    impulse[g, k] += dt * load[g, k]
+        if has_clumps:
+            _gather_clumps(C, body, pos, force, torque, gravity)
+            cpos, cvel, cmom, _cquat, cmass, _cinertia, cforce, ctorque, _offset = C
+            for c in range(cpos.shape[0]):
+                for k in range(3):
+                    cvel[c, k] += half * cforce[c, k] / cmass[c]
+                    cmom[c, k] += half * ctorque[c, k]
+            _place_members(C, body, pos, vel, omg, half, False)
         for i in range(n):
+            free = body[i] < 0
             inv_m = 1.0 / mass[i]
             v2 = 0.0
             for k in range(3):
-                vel[i, k] += half * force[i, k] * inv_m
-                omg[i, k] += half * torque[i, k] * inv_inertia[i]
+                if free:
+                    vel[i, k] += half * force[i, k] * inv_m
+                    omg[i, k] += half * torque[i, k] * inv_inertia[i]
                 v2 += vel[i, k] * vel[i, k]
             if not math.isfinite(v2) or not math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2]):
                 flags[0], flags[1] = NOT_FINITE, i
             elif v2 > max_speed * max_speed:
                 flags[0], flags[1] = TOO_FAST, i
-        if flags[0] == OK:
-            _check_overlap(pos, rad, max_overlap, plane_point, plane_normal, flags)
         if flags[0] != OK:
             flags[2] = step0 + s
-            return swaps
-    return swaps
+            return s
+    return n_steps
 
 
-@njit
-def _check_overlap(pos, rad, max_overlap, plane_point, plane_normal, flags):
+@njit(inline="always")
+def _wall_list_stale(pos, ref_pos, wall_shift, skin):
+    """Whether some sphere and some wall may together have moved half the skin."""
+    moved = 0.0
+    for w in range(wall_shift.shape[0]):
+        moved = max(moved, wall_shift[w])
+    d2 = 0.0
     for i in range(pos.shape[0]):
-        for w in range(plane_point.shape[0]):
-            h = ((pos[i, 0] - plane_point[w, 0]) * plane_normal[w, 0]
-                 + (pos[i, 1] - plane_point[w, 1]) * plane_normal[w, 1]
-                 + (pos[i, 2] - plane_point[w, 2]) * plane_normal[w, 2])
-            if rad[i] - h > max_overlap * rad[i]:
-                flags[0], flags[1] = DEEP_OVERLAP, i
-                return
+        d2 = max(d2, (pos[i, 0] - ref_pos[i, 0]) ** 2 + (pos[i, 1] - ref_pos[i, 1]) ** 2
+                 + (pos[i, 2] - ref_pos[i, 2]) ** 2)
+    return math.sqrt(d2) + moved > 0.5 * skin

@@ -1,4 +1,4 @@
-"""Simulation: owns the contact model, the particle state and the walls; runs the kernels."""
+"""Simulation: owns the contact model, the particles and the walls; runs compiled chunks."""
 
 from __future__ import annotations
 
@@ -12,11 +12,14 @@ from demcal.contact.hertz_mindlin import HertzMindlin, rayleigh_time_step
 from demcal.engine import kernels
 from demcal.engine.state import ParticleState
 from demcal.errors import ConfigError, DemcalError
-from demcal.geometry.walls import Plane
+from demcal.geometry.walls import Wall
 
 log = logging.getLogger(__name__)
 
 DEFAULT_RAYLEIGH_FRACTION = 0.2
+# Steps between evaluations of time-dependent gravity and wall velocities (held constant
+# at their mid-chunk value within the chunk: a midpoint rule).
+DEFAULT_MOTION_EVERY = 100
 
 
 class UnstableSimulationError(DemcalError):
@@ -35,33 +38,52 @@ class Observer:
     fn: Callable[[Simulation], None]
 
 
+@dataclass(frozen=True)
+class Contacts:
+    """Contacts at the latest step: sphere ``i`` touches ``j`` (a sphere index, or for wall
+    contacts a wall index in ``Simulation.walls``); ``force`` (M, 3) [N] acts on ``i``."""
+
+    i: np.ndarray
+    j: np.ndarray
+    force: np.ndarray
+
+
 class Simulation:
-    """Spheres with Hertz-Mindlin contacts between themselves and plane walls.
+    """Spheres and clumps with Hertz-Mindlin contacts between themselves and walls.
 
     Parameters
     ----------
     model : the contact model (materials, pair parameters, rolling law).
     state : the particles; their ``material_type`` indexes ``model.materials``.
-    walls : plane walls, as set up at step 0 (their current positions are advanced in the
-        simulation's own arrays, not in the ``Plane`` objects).
-    gravity : acceleration [m/s^2].
+    walls : planes, plates, cylinders, meshes as set up at time 0 (the simulation moves
+        copies of their elements, not the objects).
+    gravity : acceleration [m/s^2], a vector or a function of time returning one.
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
     domain : (lower, upper) corners [m] of the neighbour grid; particles outside still
         interact, in the border cells. Default: the particles' bounding box, padded.
-    max_contacts : contact-history slots per particle.
+    max_contacts : contact-history slots per particle (and per particle for walls).
+    max_wall_candidates : wall elements a particle may have within its radius plus the skin.
+    motion_every : steps between evaluations of time-dependent gravity and wall velocities.
     """
 
-    def __init__(self, model: HertzMindlin, state: ParticleState, walls: list[Plane] = (),
+    def __init__(self, model: HertzMindlin, state: ParticleState, walls: list[Wall] = (),
                  gravity=(0.0, 0.0, -9.81), dt: float | None = None, domain=None,
-                 max_contacts: int = 16, max_speed: float = 100.0, max_overlap: float = 0.1):
+                 max_contacts: int = 16, max_speed: float = 100.0, max_overlap: float = 0.1,
+                 max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY):
         self.model = model
         self.tables = model.tables()
         self.state = state
         self.walls = list(walls)
-        self.gravity = np.asarray(gravity, dtype=float)
+        self._gravity_fn = gravity if callable(gravity) else None
+        self.gravity = self._gravity_at(0.0) if callable(gravity) else np.asarray(gravity, float)
+        if self.gravity.shape != (3,) or not np.all(np.isfinite(self.gravity)):
+            raise ConfigError(f"gravity = {gravity!r}: must be a finite 3-vector [m/s^2]")
         self.step = 0
         self.max_speed = float(max_speed)
         self.max_overlap = float(max_overlap)
+        if motion_every < 1:
+            raise ConfigError(f"motion_every = {motion_every}: must be >= 1 step")
+        self.motion_every = int(motion_every)
         self.observers: list[Observer] = []
         self._check_types()
         self.rayleigh_dt = self._rayleigh_time()
@@ -72,23 +94,22 @@ class Simulation:
             raise UnstableTimestepError(
                 f"dt = {self.dt:.3g} s exceeds the Rayleigh time {self.rayleigh_dt:.3g} s of the "
                 f"smallest, softest particle; use dt <= {0.2 * self.rayleigh_dt:.3g} s (20 %)")
-        n, w = state.n, len(self.walls)
-        self._plane_point = np.array([p.point for p in self.walls], float).reshape(w, 3)
-        self._plane_normal = np.array([p.normal for p in self.walls], float).reshape(w, 3)
-        self._plane_vel = np.array([p.velocity for p in self.walls], float).reshape(w, 3)
-        self._plane_type = np.array([self.tables.type_of(p.material) for p in self.walls],
-                                    dtype=np.int64)
-        self._wall_xi = np.zeros((n, w, 3))
-        self._partner_a = np.full((n, max_contacts), -1, dtype=np.int64)
-        self._partner_b = np.full((n, max_contacts), -1, dtype=np.int64)
-        self._xi_a = np.zeros((n, max_contacts, 3))
-        self._xi_b = np.zeros((n, max_contacts, 3))
-        self._force = state.mass[:, None] * self.gravity[None, :]
+        n = state.n
+        self._hist = (np.full((n, max_contacts), -1, dtype=np.int64),
+                      np.zeros((n, max_contacts, kernels.HIST)),
+                      np.full((n, max_contacts), -1, dtype=np.int64),
+                      np.zeros((n, max_contacts, kernels.HIST)))
+        self._force = state.mass[:, None] * self.gravity[None, :] * state.free[:, None]
         self._torque = np.zeros((n, 3))
-        self._vel_est = np.zeros((n, 3))
-        self._omg_est = np.zeros((n, 3))
+        self._est = (np.zeros((n, 3)), np.zeros((n, 3)))
         self._flags = np.zeros(3, dtype=np.int64)
+        c = state.clumps
+        self._clump_force = c.mass[:, None] * self.gravity[None, :]
+        self._clump_torque = np.zeros((c.n, 3))
+        self._setup_walls(max_contacts, max_wall_candidates)
         self._setup_grid(domain)
+
+    # ------------------------------------------------------------------ set-up
 
     def _check_types(self) -> None:
         mats = self.model.materials
@@ -107,27 +128,78 @@ class Simulation:
                  for r, k in zip(self.state.radius, self.state.material_type, strict=True)]
         return min(times) if times else np.inf
 
+    def _setup_walls(self, max_contacts: int, max_candidates: int) -> None:
+        kinds, rows, types, groups = [], [], [], []
+        for g, wall in enumerate(self.walls):
+            if not isinstance(wall, Wall):
+                raise ConfigError(f"walls[{g}] = {wall!r}: not a wall (Plane, Plate, Cylinder, "
+                                  "Mesh)")
+            k, r = wall.elements()
+            kinds.append(k)
+            rows.append(r)
+            types.append(np.full(k.size, self.tables.type_of(wall.material), dtype=np.int64))
+            groups.append(np.full(k.size, g, dtype=np.int64))
+        kind = self._cat(kinds, 0, np.int64)
+        self._group = self._cat(groups, 0, np.int64)
+        self._walls = (kind, self._cat(rows, (0, kernels.GEOM), float),
+                       np.zeros((kind.size, 3)),
+                       self._cat(types, 0, np.int64), self._group)
+        self._set_wall_velocities(0.0)
+        n, g = self.state.n, len(self.walls)
+        r_max = float(self.state.radius.max()) if n else 1.0
+        self._wall_book = (
+            (np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST)),
+             np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST))),
+            np.full((n, max_candidates), -1, np.int64),  # candidate elements
+            np.zeros((max_candidates, 6)),  # per-particle scratch
+            np.full((n, 3), np.inf),  # positions at the last candidate build: stale at once
+            np.zeros(kind.size),  # wall travel since that build
+            0.5 * r_max,  # skin
+            np.zeros((g, 3)),  # force on each wall at the last step
+            np.zeros((g, 3)),  # its time integral
+        )
+
+    @staticmethod
+    def _cat(parts, shape, dtype):
+        return np.concatenate(parts) if parts else np.zeros(shape, dtype)
+
+    def _set_wall_velocities(self, t: float) -> None:
+        vel = self._walls[2]
+        for g, wall in enumerate(self.walls):
+            vel[self._group == g] = wall.velocity_at(t)
+
+    def _gravity_at(self, t: float) -> np.ndarray:
+        g = np.asarray(self._gravity_fn(t), dtype=float)
+        if g.shape != (3,) or not np.all(np.isfinite(g)):
+            raise ConfigError(f"gravity at t = {t:g} s = {g!r}: must be a finite 3-vector")
+        return g
+
     def _setup_grid(self, domain) -> None:
         r_max = float(self.state.radius.max()) if self.state.n else 1.0
-        self._cell_size = 2.0 * r_max
+        cell_size = 2.0 * r_max
         if domain is None:
             pos = self.state.position
             lo = pos.min(axis=0) - 2 * r_max if self.state.n else np.zeros(3)
             hi = pos.max(axis=0) + 2 * r_max if self.state.n else np.ones(3)
         else:
             lo, hi = (np.asarray(c, dtype=float) for c in domain)
-        dims = np.maximum(np.ceil((hi - lo) / self._cell_size).astype(np.int64), 1)
+        dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
         # cap the grid at ~8 cells per particle; larger cells stay correct, only slower
         while np.prod(dims) > max(8 * self.state.n, 64):
-            self._cell_size *= 1.25
-            dims = np.maximum(np.ceil((hi - lo) / self._cell_size).astype(np.int64), 1)
-        self._origin, self._dims = lo, dims
-        self._cell_start = np.full(int(np.prod(dims)), -1, dtype=np.int64)
-        self._cell_next = np.full(self.state.n, -1, dtype=np.int64)
+            cell_size *= 1.25
+            dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
+        self._grid = (cell_size, lo, dims, np.full(int(np.prod(dims)), -1, dtype=np.int64),
+                      np.full(self.state.n, -1, dtype=np.int64))
+
+    # ------------------------------------------------------------------ running
 
     @property
     def time(self) -> float:
         return self.step * self.dt
+
+    @property
+    def time_dependent(self) -> bool:
+        return self._gravity_fn is not None or any(w.moving_in_time for w in self.walls)
 
     def add_observer(self, every: int, fn: Callable[[Simulation], None]) -> None:
         """Call ``fn(self)`` every ``every`` steps during ``run``."""
@@ -142,46 +214,90 @@ class Simulation:
         end = self.step + steps
         while self.step < end:
             due = [o.every - self.step % o.every for o in self.observers]
+            if self.time_dependent:
+                due.append(self.motion_every - self.step % self.motion_every)
             chunk = min([end - self.step, *due])
+            if self.time_dependent:
+                mid = self.time + 0.5 * chunk * self.dt
+                if self._gravity_fn is not None:
+                    self.gravity = self._gravity_at(mid)
+                self._set_wall_velocities(mid)
             self._advance(chunk)
             for o in self.observers:
                 if self.step % o.every == 0:
                     o.fn(self)
 
     def _advance(self, steps: int) -> None:
-        s = self.state
-        swaps = kernels.run_steps(
-            steps, self.step, self.dt, self.gravity, s.position, s.velocity,
-            s.angular_velocity, s.radius, s.mass, 1.0 / s.inertia, s.material_type,
-            self.tables.e_star, self.tables.g_star, self.tables.beta,
-            self.tables.static_friction, self.tables.rolling_friction, self.tables.rolling_model,
-            self._plane_point, self._plane_normal, self._plane_vel, self._plane_type,
-            self._wall_xi, self._cell_size, self._origin, self._dims, self._cell_start,
-            self._cell_next, self._partner_a, self._xi_a, self._partner_b, self._xi_b,
-            self._force, self._torque, self._vel_est, self._omg_est, self.max_speed,
-            self.max_overlap, self._flags)
-        if swaps % 2 == 1:  # the latest history is in the b buffers
-            self._partner_a, self._partner_b = self._partner_b, self._partner_a
-            self._xi_a, self._xi_b = self._xi_b, self._xi_a
-        self.step += swaps
+        s, c = self.state, self.state.clumps
+        spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
+                   s.material_type, s.body)
+        clumps = (c.position, c.velocity, c.angular_momentum, c.orientation, c.mass, c.inertia,
+                  self._clump_force, self._clump_torque, s.offset)
+        t = self.tables
+        pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
+                t.rolling_model, t.rolling_damping)
+        done = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
+                                 1.0 / s.inertia, clumps, pair, self._walls, self._wall_book,
+                                 self._grid, self._hist, self._force, self._torque, self._est,
+                                 self.max_speed, self.max_overlap, self._flags)
+        if done % 2 == 1:  # the latest histories are in the second buffers
+            h, w = self._hist, self._wall_book[0]
+            self._hist = (h[2], h[3], h[0], h[1])
+            self._wall_book = ((w[2], w[3], w[0], w[1]), *self._wall_book[1:])
+        self.step += done
         if self._flags[0] != kernels.OK:
             self._raise_flag()
 
     def _raise_flag(self) -> None:
         code, i, step = (int(v) for v in self._flags)
+        body = int(self.state.body[i]) if 0 <= i < self.state.n else -1
+        who = f"particle {i}" + (f" (of clump {body})" if body >= 0 else "")
         what = {
-            kernels.HISTORY_OVERFLOW: f"particle {i} has more contacts than max_contacts = "
-                                      f"{self._partner_a.shape[1]}; raise max_contacts",
-            kernels.NOT_FINITE: f"particle {i} reached a non-finite position or velocity; "
+            kernels.HISTORY_OVERFLOW: f"{who} has more contacts than max_contacts = "
+                                      f"{self._hist[0].shape[1]}; raise max_contacts",
+            kernels.NOT_FINITE: f"{who} reached a non-finite position or velocity; "
                                 f"reduce dt (now {self.dt:.3g} s)",
-            kernels.TOO_FAST: f"particle {i} exceeded max_speed = {self.max_speed} m/s; reduce "
+            kernels.TOO_FAST: f"{who} exceeded max_speed = {self.max_speed} m/s; reduce "
                               f"dt (now {self.dt:.3g} s) or check the set-up",
-            kernels.DEEP_OVERLAP: f"particle {i} overlaps by more than max_overlap = "
+            kernels.DEEP_OVERLAP: f"{who} overlaps by more than max_overlap = "
                                   f"{self.max_overlap} of its radius; reduce dt (now "
-                                  f"{self.dt:.3g} s) or the impact speed",
+                                  f"{self.dt:.3g} s) or the impact speed, or check that no "
+                                  "particle starts inside a wall",
+            kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
+                                   f"max_wall_candidates = {self._wall_book[1].shape[1]}; "
+                                   "raise it or use a coarser mesh",
         }[code]
         raise UnstableSimulationError(f"step {step}: {what}")
 
+    # ------------------------------------------------------------------ measuring
+
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        return int((self._partner_a >= 0).sum())
+        return int((self._hist[0] >= 0).sum())
+
+    def particle_contacts(self) -> Contacts:
+        """Particle-particle contacts at the latest step, each once (i < j)."""
+        return self._contacts(self._hist)
+
+    def wall_contacts(self) -> Contacts:
+        """Particle-wall contacts at the latest step; ``j`` is the wall's index."""
+        c = self._contacts(self._wall_book[0])
+        return Contacts(c.i, self._group[c.j] if c.j.size else c.j, c.force)
+
+    @staticmethod
+    def _contacts(hist) -> Contacts:
+        partner, data = hist[0], hist[1]
+        i, slot = np.nonzero(partner >= 0)
+        return Contacts(i, partner[i, slot], data[i, slot, 6:9].copy())
+
+    def coordination_number(self) -> float:
+        """Mean number of particle-particle contacts per sphere."""
+        return 2.0 * self.contacts() / self.state.n if self.state.n else 0.0
+
+    def wall_force(self, wall: int) -> np.ndarray:
+        """Force [N] the particles exert on ``walls[wall]`` at the latest step."""
+        return self._wall_book[6][wall].copy()
+
+    def wall_impulse(self, wall: int) -> np.ndarray:
+        """Time integral [N s] of the force on ``walls[wall]`` since the start."""
+        return self._wall_book[7][wall].copy()

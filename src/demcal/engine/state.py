@@ -1,19 +1,50 @@
-"""ParticleState: the time-varying arrays of the spheres, plus their fixed per-particle data."""
+"""ParticleState: the time-varying arrays of the spheres and clumps, plus their fixed data."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from demcal.engine.clumps import ClumpTemplate, quaternion_multiply, rotation_matrix
 from demcal.errors import ConfigError
 
 
 @dataclass
-class ParticleState:
-    """Spheres as flat arrays (SI): positions, velocities, spins (N, 3); radius, mass, type (N,).
+class Clumps:
+    """Rigid bodies made of spheres (SI): centre of mass, velocity, angular momentum (C, 3),
+    orientation quaternion (w, x, y, z) of the principal frame (C, 4), mass (C,), principal
+    moments of inertia (C, 3)."""
 
-    ``material_type`` indexes the materials of the simulation's contact model.
+    position: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    velocity: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    angular_momentum: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+    orientation: np.ndarray = field(default_factory=lambda: np.zeros((0, 4)))
+    mass: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    inertia: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
+
+    @property
+    def n(self) -> int:
+        return self.position.shape[0]
+
+    def angular_velocity(self) -> np.ndarray:
+        """World angular velocity R I^-1 R^T L of each clump (C, 3)."""
+        out = np.zeros((self.n, 3))
+        for c in range(self.n):
+            r = rotation_matrix(self.orientation[c])
+            out[c] = r @ ((r.T @ self.angular_momentum[c]) / self.inertia[c])
+        return out
+
+
+@dataclass
+class ParticleState:
+    """Spheres as flat arrays (SI): positions, velocities, spins (N, 3); radius, type (N,).
+
+    Spheres are free, or members of a clump (``body`` >= 0 indexes ``clumps``; -1 is free).
+    ``mass`` is the mass of the body a sphere belongs to: its own, or its clump's (the m* of
+    its contacts); ``inertia`` that of a free sphere (unused for members). ``offset`` is a
+    member's centre in its clump's principal frame. ``material_type`` indexes the materials
+    of the simulation's contact model.
     """
 
     position: np.ndarray
@@ -22,6 +53,19 @@ class ParticleState:
     radius: np.ndarray
     mass: np.ndarray
     material_type: np.ndarray
+    body: np.ndarray = None
+    offset: np.ndarray = None
+    inertia: np.ndarray = None
+    clumps: Clumps = field(default_factory=Clumps)
+
+    def __post_init__(self) -> None:
+        n = self.position.shape[0]
+        if self.body is None:
+            self.body = np.full(n, -1, dtype=np.int64)
+        if self.offset is None:
+            self.offset = np.zeros((n, 3))
+        if self.inertia is None:
+            self.inertia = 0.4 * self.mass * self.radius**2
 
     @classmethod
     def spheres(cls, position, radius, density, material_type=0, velocity=None,
@@ -44,19 +88,64 @@ class ParticleState:
         mass = rho * 4.0 / 3.0 * np.pi * rad**3
         return cls(pos, vel, omg, rad, mass, mtype)
 
+    @classmethod
+    def clumped(cls, template: ClumpTemplate, position, density, material_type=0,
+                orientation=None, velocity=None) -> ParticleState:
+        """Clumps of ``template`` with their template origin placed at ``position`` (C, 3) [m],
+        turned by ``orientation`` (C, 4) quaternions (default: none), of uniform ``density``."""
+        where = np.array(position, dtype=float).reshape(-1, 3)
+        c = where.shape[0]
+        frame = template.body_frame(density)
+        turn = (np.tile([1.0, 0, 0, 0], (c, 1)) if orientation is None
+                else np.array(orientation, dtype=float).reshape(c, 4))
+        if np.any(np.linalg.norm(turn, axis=1) == 0):
+            raise ConfigError("clump orientation: quaternions must be non-zero")
+        turn = turn / np.linalg.norm(turn, axis=1)[:, None]
+        quats = np.array([quaternion_multiply(t, frame.orientation) for t in turn])
+        com = where + np.array([rotation_matrix(t) @ frame.com for t in turn])
+        k = template.size
+        members = np.concatenate([com[b] + frame.offsets @ rotation_matrix(quats[b]).T
+                                  for b in range(c)]) if c else np.zeros((0, 3))
+        vel = np.zeros((c, 3)) if velocity is None else np.array(velocity, float).reshape(c, 3)
+        clumps = Clumps(com, vel, np.zeros((c, 3)), quats, np.full(c, frame.mass),
+                        np.tile(frame.inertia, (c, 1)))
+        n = c * k
+        return cls(members, np.repeat(vel, k, axis=0), np.zeros((n, 3)),
+                   np.tile(template.radii, c), np.full(n, frame.mass),
+                   np.broadcast_to(np.asarray(material_type, np.int64), (n,)).copy(),
+                   np.repeat(np.arange(c, dtype=np.int64), k), np.tile(frame.offsets, (c, 1)),
+                   np.ones(n), clumps)
+
+    def join(self, other: ParticleState) -> ParticleState:
+        """This state's particles followed by ``other``'s (clump indices renumbered)."""
+        body = other.body.copy()
+        body[body >= 0] += self.clumps.n
+        parts = {f.name: np.concatenate([getattr(self, f.name), getattr(other, f.name)])
+                 for f in fields(self) if f.name not in ("clumps", "body")}
+        clumps = Clumps(**{f.name: np.concatenate([getattr(self.clumps, f.name),
+                                                   getattr(other.clumps, f.name)])
+                           for f in fields(Clumps)})
+        return ParticleState(**parts, body=np.concatenate([self.body, body]), clumps=clumps)
+
     @property
     def n(self) -> int:
         return self.position.shape[0]
 
     @property
-    def inertia(self) -> np.ndarray:
-        """Moment of inertia 2/5 m r^2 of each solid sphere [kg m^2]."""
-        return 0.4 * self.mass * self.radius**2
+    def free(self) -> np.ndarray:
+        return self.body < 0
 
     def kinetic_energy(self) -> float:
-        """Translational plus rotational kinetic energy [J]."""
-        return float(0.5 * np.sum(self.mass * np.sum(self.velocity**2, axis=1))
-                     + 0.5 * np.sum(self.inertia * np.sum(self.angular_velocity**2, axis=1)))
+        """Translational plus rotational kinetic energy of free spheres and clumps [J]."""
+        f = self.free
+        c = self.clumps
+        spheres = 0.5 * (np.sum(self.mass[f] * np.sum(self.velocity[f] ** 2, axis=1))
+                         + np.sum(self.inertia[f] * np.sum(self.angular_velocity[f] ** 2, axis=1)))
+        clumps = 0.5 * (np.sum(c.mass * np.sum(c.velocity**2, axis=1))
+                        + np.sum(c.angular_velocity() * c.angular_momentum))
+        return float(spheres + clumps)
 
     def momentum(self) -> np.ndarray:
-        return (self.mass[:, None] * self.velocity).sum(axis=0)
+        f = self.free
+        return ((self.mass[f, None] * self.velocity[f]).sum(axis=0)
+                + (self.clumps.mass[:, None] * self.clumps.velocity).sum(axis=0))

@@ -1,0 +1,159 @@
+"""Rigid multi-sphere clumps: a template of spheres, its mass properties, its body frame.
+
+A clump moves as one rigid body; its spheres carry its contacts. Mass, centre of mass and
+inertia come from the union of the spheres at a uniform density: summed exactly (with the
+parallel-axis theorem) when no two spheres overlap, integrated on a voxel grid when some do
+(EDEM computes overlapping clumps' properties the same way, by voxels).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from demcal.errors import ConfigError
+
+VOXELS = 96  # grid points along the longest side when spheres overlap
+
+
+@dataclass(frozen=True)
+class BodyFrame:
+    """A template's mass properties at one density, in its principal frame.
+
+    ``offsets`` (k, 3): sphere centres relative to the centre of mass, in principal axes;
+    ``orientation``: the unit quaternion (w, x, y, z) turning the principal frame into the
+    template's own frame; ``com``: the centre of mass in the template frame.
+    """
+
+    mass: float
+    inertia: np.ndarray  # principal moments (3,)
+    offsets: np.ndarray
+    orientation: np.ndarray
+    com: np.ndarray
+
+
+@dataclass(frozen=True)
+class ClumpTemplate:
+    """Spheres of ``radii`` [m] at ``centers`` [m] (template frame), glued into one body."""
+
+    centers: np.ndarray
+    radii: np.ndarray
+
+    def __post_init__(self) -> None:
+        c = np.array(self.centers, dtype=float).reshape(-1, 3)
+        r = np.broadcast_to(np.asarray(self.radii, dtype=float), (c.shape[0],)).copy()
+        if c.shape[0] == 0:
+            raise ConfigError("clump template: needs at least one sphere")
+        if np.any(~np.isfinite(r)) or np.any(r <= 0):
+            raise ConfigError(f"clump template radii = {r.tolist()}: every radius must be > 0")
+        if not np.all(np.isfinite(c)):
+            raise ConfigError("clump template centers: every coordinate must be finite")
+        object.__setattr__(self, "centers", c)
+        object.__setattr__(self, "radii", r)
+
+    @classmethod
+    def grid(cls, nx: int, ny: int, diameter: float) -> ClumpTemplate:
+        """nx x ny touching spheres of ``diameter`` in the x-y plane, centred on the origin
+        (2 x 2: the paper's four-bean glued plate of the sliding test)."""
+        if nx < 1 or ny < 1:
+            raise ConfigError(f"clump grid {nx} x {ny}: needs at least 1 x 1 spheres")
+        x = (np.arange(nx) - 0.5 * (nx - 1)) * diameter
+        y = (np.arange(ny) - 0.5 * (ny - 1)) * diameter
+        xx, yy = np.meshgrid(x, y, indexing="ij")
+        centers = np.column_stack([xx.ravel(), yy.ravel(), np.zeros(nx * ny)])
+        return cls(centers, np.full(nx * ny, 0.5 * diameter))
+
+    @property
+    def size(self) -> int:
+        return self.radii.shape[0]
+
+    def overlapping(self) -> bool:
+        d = np.linalg.norm(self.centers[:, None] - self.centers[None], axis=2)
+        rsum = self.radii[:, None] + self.radii[None]
+        np.fill_diagonal(d, np.inf)
+        return bool(np.any(d < rsum * (1 - 1e-9)))
+
+    def mass_properties(self, density: float) -> tuple[float, np.ndarray, np.ndarray]:
+        """(mass [kg], centre of mass (3,) [m], inertia tensor about it (3, 3) [kg m^2])."""
+        if not density > 0:
+            raise ConfigError(f"clump density = {density}: must be > 0")
+        if not self.overlapping():
+            m = density * 4.0 / 3.0 * np.pi * self.radii**3
+            com = (m[:, None] * self.centers).sum(axis=0) / m.sum()
+            r = self.centers - com
+            own = 0.4 * m * self.radii**2
+            inertia = (np.eye(3) * (own + m * (r**2).sum(axis=1)).sum()
+                       - np.einsum("k,ki,kj->ij", m, r, r))
+            return float(m.sum()), com, inertia
+        return self._voxel_properties(density)
+
+    def _voxel_properties(self, density: float):
+        lo = (self.centers - self.radii[:, None]).min(axis=0)
+        hi = (self.centers + self.radii[:, None]).max(axis=0)
+        h = (hi - lo).max() / VOXELS
+        axes = [lo[k] + h * (np.arange(int(np.ceil((hi[k] - lo[k]) / h))) + 0.5)
+                for k in range(3)]
+        mass, first, second = 0.0, np.zeros(3), np.zeros((3, 3))
+        xx, yy = np.meshgrid(axes[0], axes[1], indexing="ij")
+        for z in axes[2]:  # one slab at a time keeps memory small
+            p = np.column_stack([xx.ravel(), yy.ravel(), np.full(xx.size, z)])
+            d2 = ((p[:, None, :] - self.centers[None]) ** 2).sum(axis=2)
+            p = p[(d2 <= self.radii[None] ** 2).any(axis=1)]
+            mass += p.shape[0]
+            first += p.sum(axis=0)
+            second += p.T @ p
+        dv = density * h**3
+        com = first / mass
+        cov = second / mass - np.outer(com, com)
+        m = mass * dv
+        inertia = m * (np.eye(3) * np.trace(cov) - cov)
+        return float(m), com, inertia
+
+    def body_frame(self, density: float) -> BodyFrame:
+        m, com, inertia = self.mass_properties(density)
+        moments, axes = np.linalg.eigh(inertia)
+        if np.linalg.det(axes) < 0:
+            axes[:, 2] *= -1
+        offsets = (self.centers - com) @ axes
+        return BodyFrame(m, moments, offsets, quaternion_from_matrix(axes), com)
+
+
+def quaternion_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of a rotation matrix (Shepperd's method)."""
+    r = np.asarray(r, dtype=float)
+    t = np.trace(r)
+    candidates = [t, r[0, 0], r[1, 1], r[2, 2]]
+    k = int(np.argmax(candidates))
+    if k == 0:
+        w = 0.5 * np.sqrt(1 + t)
+        q = [w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w),
+             (r[1, 0] - r[0, 1]) / (4 * w)]
+    else:
+        i, j, k2 = (k - 1), k % 3, (k + 1) % 3
+        s = 0.5 * np.sqrt(1 + r[i, i] - r[j, j] - r[k2, k2])
+        q = np.zeros(4)
+        q[0] = (r[k2, j] - r[j, k2]) / (4 * s)
+        q[1 + i] = s
+        q[1 + j] = (r[j, i] + r[i, j]) / (4 * s)
+        q[1 + k2] = (r[k2, i] + r[i, k2]) / (4 * s)
+    q = np.asarray(q, dtype=float)
+    return q / np.linalg.norm(q)
+
+
+def quaternion_multiply(a, b) -> np.ndarray:
+    """The Hamilton product a b of quaternions (w, x, y, z): rotate by b, then by a."""
+    w1, x1, y1, z1 = a
+    w2, x2, y2, z2 = b
+    return np.array([w1 * w2 - x1 * x2 - y1 * y2 - z1 * z2,
+                     w1 * x2 + x1 * w2 + y1 * z2 - z1 * y2,
+                     w1 * y2 - x1 * z2 + y1 * w2 + z1 * x2,
+                     w1 * z2 + x1 * y2 - y1 * x2 + z1 * w2])
+
+
+def rotation_matrix(q) -> np.ndarray:
+    """The rotation matrix of a unit quaternion (w, x, y, z)."""
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])

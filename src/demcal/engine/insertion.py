@@ -1,0 +1,247 @@
+"""Random non-overlapping insertion of spheres in a box or a vertical cylinder.
+
+Random sequential addition: each new sphere, its diameter drawn from a size distribution,
+is tried at uniformly random centres (the whole sphere inside the region) until it overlaps
+no sphere already placed; a sphere that fails ``max_attempts`` times means the region is
+full. Every random number comes from ``numpy.random.default_rng(seed)``: same seed, same
+particles, bit for bit. The overlap test is a compiled cell-grid search.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from demcal.engine.jit import njit
+from demcal.errors import ConfigError
+
+BATCH = 4096  # diameters drawn at a time (8 random centres each)
+
+
+@dataclass(frozen=True)
+class SizeDistribution:
+    """Particle diameters [m]: ``constant``, ``normal`` (truncated at +-clip std) or
+    ``measured`` (drawn with replacement from a list)."""
+
+    kind: str
+    mean: float = 0.0
+    std: float = 0.0
+    clip: float = 2.0
+    values: tuple[float, ...] = ()
+
+    @classmethod
+    def constant(cls, diameter: float) -> SizeDistribution:
+        return cls("constant", mean=_positive(diameter, "diameter"))
+
+    @classmethod
+    def normal(cls, mean: float, std: float, clip: float = 2.0) -> SizeDistribution:
+        if not (np.isfinite(std) and std >= 0):
+            raise ConfigError(f"size std = {std}: must be >= 0")
+        if not (np.isfinite(clip) and clip > 0):
+            raise ConfigError(f"size clip = {clip}: must be > 0 standard deviations")
+        if mean - clip * std <= 0:
+            raise ConfigError(f"size distribution mean {mean} - {clip} x std {std} <= 0: "
+                              "diameters must stay positive; lower std or clip")
+        return cls("normal", mean=_positive(mean, "mean diameter"), std=float(std),
+                   clip=float(clip))
+
+    @classmethod
+    def measured(cls, diameters) -> SizeDistribution:
+        d = np.asarray(diameters, dtype=float).ravel()
+        if d.size == 0 or np.any(~np.isfinite(d)) or np.any(d <= 0):
+            raise ConfigError("measured diameters: need at least one, every one > 0")
+        return cls("measured", mean=float(d.mean()), std=float(d.std(ddof=1)) if d.size > 1
+                   else 0.0, values=tuple(d))
+
+    @property
+    def smallest(self) -> float:
+        if self.kind == "normal":
+            return self.mean - self.clip * self.std
+        if self.kind == "measured":
+            return min(self.values)
+        return self.mean
+
+    @property
+    def largest(self) -> float:
+        if self.kind == "normal":
+            return self.mean + self.clip * self.std
+        if self.kind == "measured":
+            return max(self.values)
+        return self.mean
+
+    def sample(self, rng: np.random.Generator, n: int) -> np.ndarray:
+        if self.kind == "constant":
+            return np.full(n, self.mean)
+        if self.kind == "measured":
+            return rng.choice(np.asarray(self.values), size=n, replace=True)
+        out = rng.normal(self.mean, self.std, n)
+        bad = np.abs(out - self.mean) > self.clip * self.std
+        while bad.any():  # redraw the tails: a truncated normal
+            out[bad] = rng.normal(self.mean, self.std, int(bad.sum()))
+            bad = np.abs(out - self.mean) > self.clip * self.std
+        return out
+
+
+def _positive(x, what):
+    x = float(x)
+    if not (np.isfinite(x) and x > 0):
+        raise ConfigError(f"{what} = {x}: must be > 0")
+    return x
+
+
+@dataclass(frozen=True)
+class Box:
+    """The region lower <= x <= upper [m]."""
+
+    lower: tuple[float, float, float]
+    upper: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        lo, hi = np.asarray(self.lower, float), np.asarray(self.upper, float)
+        if lo.shape != (3,) or hi.shape != (3,) or not np.all(hi > lo):
+            raise ConfigError(f"Box lower = {self.lower}, upper = {self.upper}: need upper > "
+                              "lower in x, y and z")
+
+    def bounds(self):
+        return np.asarray(self.lower, float), np.asarray(self.upper, float)
+
+
+@dataclass(frozen=True)
+class CylinderRegion:
+    """A vertical cylinder of ``radius`` [m] from ``base`` (centre of its bottom) up ``height``."""
+
+    base: tuple[float, float, float]
+    radius: float
+    height: float
+
+    def __post_init__(self) -> None:
+        _positive(self.radius, "CylinderRegion radius")
+        _positive(self.height, "CylinderRegion height")
+
+    def bounds(self):
+        b = np.asarray(self.base, float)
+        r = self.radius
+        return b - np.array([r, r, 0.0]), b + np.array([r, r, self.height])
+
+
+def insert_spheres(region: Box | CylinderRegion, sizes: SizeDistribution, count: int | None,
+                   seed: int, avoid=None, max_attempts: int = 1000):
+    """Place ``count`` spheres (``None``: until the region is full) without overlaps.
+
+    ``avoid = (positions, radii)`` are spheres already there. Returns (positions (n, 3),
+    radii (n,)); fewer than ``count`` only if the region fills first (check the length).
+    """
+    if count is not None and count < 0:
+        raise ConfigError(f"insertion count = {count}: must be >= 0 (or None to fill)")
+    if max_attempts < 1:
+        raise ConfigError(f"max_attempts = {max_attempts}: must be >= 1")
+    lo, hi = region.bounds()
+    if sizes.largest >= (hi - lo).min():
+        raise ConfigError(f"largest diameter {sizes.largest:.4g} m does not fit in the region "
+                          f"(smallest side {(hi - lo).min():.4g} m)")
+    rng = np.random.default_rng(seed)
+    cyl = isinstance(region, CylinderRegion)
+    axis = np.asarray(region.base, float) if cyl else np.zeros(3)
+    cyl_r = region.radius if cyl else 0.0
+    a_pos, a_rad = (np.zeros((0, 3)), np.zeros(0)) if avoid is None else (
+        np.asarray(avoid[0], float).reshape(-1, 3), np.asarray(avoid[1], float).ravel())
+    cell = max(sizes.largest, 2 * a_rad.max() if a_rad.size else 0.0)
+    dims = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64), 1)
+    head = np.full(int(np.prod(dims)), -1, np.int64)
+    # room for every sphere: the count, or the region filled solid by the smallest size
+    most = (count if count is not None
+            else int(np.prod(hi - lo) / (np.pi / 6 * sizes.smallest**3)) + 1)
+    capacity = a_rad.size + most
+    pos, rad = np.zeros((capacity, 3)), np.zeros(capacity)
+    nxt = np.full(capacity, -1, np.int64)
+    n = _seed_grid(a_pos, a_rad, lo, cell, dims, head, pos, rad, nxt)
+    placed, attempts, full = 0, 0, False
+    while placed < most and not full:
+        batch = sizes.sample(rng, min(BATCH, most - placed))
+        k = 0
+        while k < batch.size and not full:
+            tries = rng.random(((batch.size - k) * 8, 3))
+            done, n, attempts, full = _place(batch[k:], tries, lo, hi, cyl, axis, cyl_r, cell,
+                                             dims, head, pos, rad, nxt, n, max_attempts,
+                                             attempts)
+            k += done
+            placed += done
+    first = a_rad.size
+    return pos[first:n].copy(), rad[first:n].copy()
+
+
+@njit
+def _seed_grid(a_pos, a_rad, lo, cell, dims, head, pos, rad, nxt):
+    for i in range(a_rad.shape[0]):
+        _add(a_pos[i, 0], a_pos[i, 1], a_pos[i, 2], a_rad[i], i, lo, cell, dims, head, pos,
+             rad, nxt)
+    return a_rad.shape[0]
+
+
+@njit(inline="always")
+def _cell(x, y, z, lo, cell, dims):
+    ix = min(max(int((x - lo[0]) / cell), 0), dims[0] - 1)
+    iy = min(max(int((y - lo[1]) / cell), 0), dims[1] - 1)
+    iz = min(max(int((z - lo[2]) / cell), 0), dims[2] - 1)
+    return ix, iy, iz
+
+
+@njit
+def _add(x, y, z, r, i, lo, cell, dims, head, pos, rad, nxt):
+    pos[i, 0], pos[i, 1], pos[i, 2], rad[i] = x, y, z, r
+    ix, iy, iz = _cell(x, y, z, lo, cell, dims)
+    c = (ix * dims[1] + iy) * dims[2] + iz
+    nxt[i] = head[c]
+    head[c] = i
+
+
+@njit
+def _free(x, y, z, r, lo, cell, dims, head, pos, rad, nxt):
+    ix, iy, iz = _cell(x, y, z, lo, cell, dims)
+    for cx in range(max(ix - 1, 0), min(ix + 2, dims[0])):
+        for cy in range(max(iy - 1, 0), min(iy + 2, dims[1])):
+            for cz in range(max(iz - 1, 0), min(iz + 2, dims[2])):
+                j = head[(cx * dims[1] + cy) * dims[2] + cz]
+                while j >= 0:
+                    d2 = (pos[j, 0] - x) ** 2 + (pos[j, 1] - y) ** 2 + (pos[j, 2] - z) ** 2
+                    if d2 < (rad[j] + r) ** 2:
+                        return False
+                    j = nxt[j]
+    return True
+
+
+@njit
+def _place(diameters, tries, lo, hi, cyl, axis, cyl_r, cell, dims, head, pos, rad, nxt, n,
+           max_attempts, attempts):
+    """Place diameters in order from the uniform samples ``tries``; returns (placed, new n,
+    failed attempts of the current sphere, region full)."""
+    t = 0
+    for k in range(diameters.shape[0]):
+        r = 0.5 * diameters[k]
+        while True:
+            if t >= tries.shape[0]:
+                return k, n, attempts, False
+            u = tries[t]
+            t += 1
+            if cyl:
+                # uniform in the disc of radius cyl_r - r, by rejection from its square
+                x = (2.0 * u[0] - 1.0) * (cyl_r - r)
+                y = (2.0 * u[1] - 1.0) * (cyl_r - r)
+                if x * x + y * y > (cyl_r - r) ** 2:
+                    continue
+                x += axis[0]
+                y += axis[1]
+            else:
+                x = lo[0] + r + u[0] * (hi[0] - lo[0] - 2 * r)
+                y = lo[1] + r + u[1] * (hi[1] - lo[1] - 2 * r)
+            z = lo[2] + r + u[2] * (hi[2] - lo[2] - 2 * r)
+            if _free(x, y, z, r, lo, cell, dims, head, pos, rad, nxt):
+                _add(x, y, z, r, n, lo, cell, dims, head, pos, rad, nxt)
+                n += 1
+                attempts = 0
+                break
+            attempts += 1
+            if attempts >= max_attempts:
+                return k, n, attempts, True
+    return diameters.shape[0], n, attempts, False

@@ -1,0 +1,89 @@
+"""Rigid clumps: mass properties, torque-free rotation, and sliding on a tilting plane."""
+
+import math
+
+import numpy as np
+import pytest
+
+from demcal.engine.clumps import ClumpTemplate, rotation_matrix
+from demcal.engine.simulation import Simulation
+from demcal.engine.state import ParticleState
+from tests.engine_cases import RADIUS, SOY, floor, model
+
+G = 9.81
+
+
+def test_touching_spheres_sum_exactly_and_overlapping_ones_are_integrated():
+    plate = ClumpTemplate.grid(2, 2, 2 * RADIUS)
+    m, com, inertia = plate.mass_properties(SOY.density)
+    m1 = SOY.density * 4 / 3 * np.pi * RADIUS**3
+    assert m == pytest.approx(4 * m1, rel=1e-12)
+    assert np.allclose(com, 0, atol=1e-15)
+    # each sphere 2/5 m r^2 plus m d^2 with d the distance to the axis
+    assert inertia[2, 2] == pytest.approx(4 * (0.4 * m1 * RADIUS**2 + m1 * 2 * RADIUS**2))
+    assert inertia[0, 0] == pytest.approx(4 * (0.4 * m1 * RADIUS**2 + m1 * RADIUS**2))
+    # two spheres at distance R: union = two spheres minus the lens pi (4R + d)(2R - d)^2 / 12
+    d = RADIUS
+    pair = ClumpTemplate([[0, 0, 0], [d, 0, 0]], [RADIUS, RADIUS])
+    m2, com2, _ = pair.mass_properties(SOY.density)
+    lens = np.pi * (4 * RADIUS + d) * (2 * RADIUS - d) ** 2 / 12
+    assert m2 == pytest.approx(SOY.density * (2 * 4 / 3 * np.pi * RADIUS**3 - lens), rel=0.005)
+    assert com2[0] == pytest.approx(d / 2, rel=0.005)
+    # two coincident spheres are one sphere: 2/5 m R^2 by voxels
+    one = ClumpTemplate([[0, 0, 0], [0, 0, 0]], [RADIUS, RADIUS])
+    m3, _, inertia3 = one.mass_properties(SOY.density)
+    assert m3 == pytest.approx(m1, rel=0.005)
+    assert np.allclose(np.diag(inertia3), 0.4 * m1 * RADIUS**2, rtol=0.01)
+
+
+def test_torque_free_asymmetric_clump_keeps_momentum_and_energy():
+    """An L of three spheres spinning about a non-principal axis tumbles (Euler's
+    equations); the angular momentum is exact, the energy drifts only at O(dt^2)."""
+    template = ClumpTemplate([[0, 0, 0], [2 * RADIUS, 0, 0], [0, 3 * RADIUS, 0]],
+                             [RADIUS, RADIUS, 0.8 * RADIUS])
+    state = ParticleState.clumped(template, [[0, 0, 0]], SOY.density)
+    c = state.clumps
+    c.angular_momentum[0] = rotation_matrix(c.orientation[0]) @ (c.inertia[0] * [30, 5, 50])
+    sim = Simulation(model(), state, [], gravity=(0, 0, 0))
+    l0 = c.angular_momentum[0].copy()
+    e0 = state.kinetic_energy()
+    axes0 = rotation_matrix(c.orientation[0])
+    sim.run(20_000)  # 0.3 s: several tumbling periods
+    assert np.allclose(c.angular_momentum[0], l0, rtol=1e-12, atol=0)
+    assert state.kinetic_energy() == pytest.approx(e0, rel=1e-4)
+    assert not np.allclose(rotation_matrix(c.orientation[0]), axes0, atol=0.1)
+    # the members stay rigidly at their offsets
+    d01 = np.linalg.norm(state.position[1] - state.position[0])
+    assert d01 == pytest.approx(2 * RADIUS, rel=1e-9)
+
+
+def _slide_angle(mu_s, rate_deg_s=2.0, start_deg=None, threshold=2e-5):
+    """Angle at which a 2 x 2 glued plate on the floor starts to slide while gravity tilts
+    about y at ``rate_deg_s``: the first angle after which its displacement along the
+    slope exceeds ``threshold`` [m]."""
+    start = math.degrees(math.atan(mu_s)) - 3.0 if start_deg is None else start_deg
+    template = ClumpTemplate.grid(2, 2, 2 * RADIUS)
+    state = ParticleState.clumped(template, [[0, 0, RADIUS * 0.995]], SOY.density)
+    settle = 0.2
+
+    def angle(t):
+        return math.radians(start + rate_deg_s * max(t - settle, 0.0))
+
+    def gravity(t):  # tilting the gravity is tilting the plane
+        return G * math.sin(angle(t)), 0.0, -G * math.cos(angle(t))
+
+    sim = Simulation(model(e=0.3, mu_s=mu_s), state, [floor()], gravity=gravity)
+    sim.run(int(settle / sim.dt))
+    x0 = state.clumps.position[0, 0]
+    seen = []
+    sim.add_observer(50, lambda s: seen.append((s.time, s.state.clumps.position[0, 0] - x0)))
+    sim.run(int((5.0 / rate_deg_s) / sim.dt))  # up to 2 degrees past the expected onset
+    t, x = np.array(seen).T
+    moved = np.nonzero(x > threshold)[0]
+    assert moved.size, "the plate never slid"
+    return math.degrees(angle(t[moved[0]]))
+
+
+@pytest.mark.parametrize("mu_s", [0.3, 0.5])
+def test_clump_on_a_tilting_plane_slides_at_atan_mu(mu_s):
+    assert _slide_angle(mu_s) == pytest.approx(math.degrees(math.atan(mu_s)), abs=0.5)

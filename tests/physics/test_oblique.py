@@ -1,0 +1,106 @@
+"""Oblique impacts in the gross-sliding regime against rigid-body impulse theory.
+
+The set-ups are those of Chung & Ooi (2011), "Benchmark tests for verifying discrete
+element modelling codes at particle impact level", Granular Matter 13:643-656: test 4
+(sphere on a plane, varying incident angle), test 6 (sphere on a plane, normal velocity and
+incident spin) and test 7 (two identical spheres, normal and tangential velocity), with the
+stiff alumina sphere of their test 4 (E = 380 GPa, nu = 0.23, 4000 kg/m^3, R = 2.55 mm,
+mu = 0.092, 3.9 m/s), whose overlap stays below 0.3 % of R so that rigid-body theory applies.
+Where the contact slides throughout the impact (Maw, Barber & Fawcett 1976) the tangential
+impulse is mu times the normal one, so the rebound follows exactly: sphere-plane
+v_t' = v_t - mu (1 + e) v_n and w' R = w R - (5/2) mu (1 + e) v_n (I = 2/5 m R^2); sliding
+throughout holds when tan(theta) > (7/2) mu (1 + e) for test 4.
+
+Two model effects are measured here, not hidden (docs/validation.md): the damped normal force
+turns slightly tensile at the end of a contact, and the Coulomb cap mu |F_n| then adds
+tangential impulse (at e = 0.5 the tangential impulse is 3-13 % high; e >= 0.9 below
+0.5 %, tested); and the torque arm is R - delta, so soft beans (SN29, delta/R ~ 2 %) rebound
+with 1-2 % less spin than rigid theory.
+"""
+
+import math
+
+import numpy as np
+import pytest
+
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.engine.simulation import Simulation
+from demcal.engine.state import ParticleState
+from demcal.geometry.walls import Plane
+from demcal.materials import Interaction, Material, ParticleShape
+
+R = 2.55e-3
+MU = 0.092
+SPEED = 3.9
+DT = 1.5e-7  # about 55 steps per impact
+ALUMINA = Material(name="alumina", kind="particle", density=4000.0, poisson_ratio=0.23,
+                   youngs_modulus=380e9, particle=ParticleShape(diameter=2 * R))
+ALUMINA_WALL = Material(name="alumina_wall", kind="wall", density=4000.0, poisson_ratio=0.23,
+                        youngs_modulus=380e9)
+
+
+def _model(e):
+    pairs = [Interaction(materials=m, restitution=e, static_friction=MU, rolling_friction=0.0)
+             for m in (("alumina", "alumina_wall"), ("alumina", "alumina"))]
+    return HertzMindlin((ALUMINA, ALUMINA_WALL), tuple(pairs))
+
+
+def _bounce(e, velocity, spin=(0.0, 0.0, 0.0)):
+    state = ParticleState.spheres([[0, 0, R + 1e-7]], R, ALUMINA.density,
+                                  velocity=[velocity], angular_velocity=[spin])
+    floor = Plane((0, 0, 0), (0, 0, 1), "alumina_wall")
+    sim = Simulation(_model(e), state, [floor], gravity=(0, 0, 0), dt=DT)
+    sim.run(int(0.2 * R / abs(velocity[2]) / DT))
+    assert sim.contacts() == 0 and sim.wall_contacts().i.size == 0, "still in contact"
+    return sim.state
+
+
+@pytest.mark.parametrize("e", [1.0, 0.9])
+@pytest.mark.parametrize("angle_deg", [45.0, 60.0, 75.0])
+def test_sliding_oblique_impact_on_a_plane_follows_impulse_theory(angle_deg, e):
+    """Chung & Ooi test 4, sliding branch: constant speed, varying incident angle."""
+    theta = math.radians(angle_deg)
+    assert math.tan(theta) > 3.5 * MU * (1 + e)
+    vt, vn = SPEED * math.sin(theta), SPEED * math.cos(theta)
+    s = _bounce(e, [vt, 0.0, -vn])
+    assert s.velocity[0, 2] == pytest.approx(e * vn, rel=0.01)
+    assert s.velocity[0, 0] == pytest.approx(vt - MU * (1 + e) * vn, rel=0.01)
+    # a sphere sliding in +x gets friction in -x at its bottom: spin about +y
+    assert s.angular_velocity[0, 1] * R == pytest.approx(2.5 * MU * (1 + e) * vn, rel=0.01)
+    assert abs(s.angular_velocity[0, 0]) + abs(s.angular_velocity[0, 2]) < 1e-9
+
+
+@pytest.mark.parametrize("e", [1.0, 0.9])
+def test_spinning_sphere_dropped_on_a_plane_is_kicked_sideways(e):
+    """Chung & Ooi test 6, sliding branch: normal velocity with incident spin."""
+    vn = 1.0
+    w0 = 3.0 / R  # the contact point slips at 3 m/s, well above 7/2 mu (1 + e) vn
+    s = _bounce(e, [0.0, 0.0, -vn], spin=[0.0, w0, 0.0])
+    # spin +y moves the bottom point to -x; friction pushes the sphere to +x
+    assert s.velocity[0, 0] == pytest.approx(MU * (1 + e) * vn, rel=0.01)
+    assert s.angular_velocity[0, 1] * R == pytest.approx(w0 * R - 2.5 * MU * (1 + e) * vn,
+                                                         rel=0.01)
+
+
+@pytest.mark.parametrize("e", [1.0, 0.9])
+def test_oblique_pair_impact_conserves_momentum_and_follows_impulse_theory(e):
+    """Chung & Ooi test 7, sliding branch: two identical spheres, normal and tangential
+    relative velocity; each receives the tangential impulse mu P_n."""
+    vn, vt = 2.0, 3.0
+    gap = 1e-7
+    state = ParticleState.spheres([[-R - gap, 0, 0], [R + gap, 0, 0]], R, ALUMINA.density,
+                                  velocity=[[vn / 2, vt / 2, 0], [-vn / 2, -vt / 2, 0]])
+    sim = Simulation(_model(e), state, [], gravity=(0, 0, 0), dt=DT)
+    p0 = state.momentum().copy()
+    sim.run(int(0.2 * R / vn / DT))
+    assert sim.contacts() == 0
+    s = sim.state
+    assert np.abs(s.momentum() - p0).max() < 1e-15
+    assert s.velocity[1, 0] - s.velocity[0, 0] == pytest.approx(e * vn, rel=0.01)
+    # P_n = m* (1 + e) vn with m* = m / 2; each sphere's tangential velocity changes by mu P_n/m
+    dv = MU * (1 + e) * vn / 2
+    assert s.velocity[0, 1] == pytest.approx(vt / 2 - dv, rel=0.01)
+    assert s.velocity[1, 1] == pytest.approx(-vt / 2 + dv, rel=0.01)
+    spin = 2.5 * dv / R
+    assert s.angular_velocity[0, 2] == pytest.approx(-spin, rel=0.01)
+    assert s.angular_velocity[1, 2] == pytest.approx(-spin, rel=0.01)

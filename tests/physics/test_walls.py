@@ -1,0 +1,131 @@
+"""Plates, cylinders, triangle meshes and moving walls against the plane and mechanics."""
+
+import math
+
+import numpy as np
+import pytest
+
+from demcal.engine.simulation import Simulation
+from demcal.engine.state import ParticleState
+from demcal.geometry.walls import Cylinder, Mesh, Plane, Plate
+from tests.engine_cases import RADIUS, SOY, floor, model
+
+DT = 2e-6
+G = 9.81
+
+
+def _rebound(wall, position, velocity, e=0.5, steps=None):
+    state = ParticleState.spheres([position], RADIUS, SOY.density, velocity=[velocity])
+    sim = Simulation(model(e), state, [wall], gravity=(0, 0, 0), dt=DT)
+    sim.run(steps or int(4 * RADIUS / np.linalg.norm(velocity) / DT))
+    assert sim.wall_contacts().i.size == 0, "still touching"
+    return sim.state.velocity[0]
+
+
+@pytest.mark.parametrize("wall", [
+    Plate((0, 0, 0), (0, 0, 1), (1, 0, 0), (0.05, 0.05), "acrylic"),
+    Mesh.rectangle((0, 0, 0), (0.05, 0.05), "acrylic"),
+], ids=["plate", "mesh"])
+def test_face_impacts_rebound_like_the_plane(wall):
+    v_plane = _rebound(floor(), [0, 0, RADIUS + 1e-6], [0, 0, -1.0])
+    v = _rebound(wall, [0.004, 0.003, RADIUS + 1e-6], [0, 0, -1.0])
+    assert v[2] == pytest.approx(v_plane[2], rel=1e-9)
+    assert v[2] == pytest.approx(0.5, rel=0.01)
+
+
+def test_plate_edge_is_a_contact_and_the_far_side_too():
+    plate = Plate((0, 0, 0), (0, 0, 1), (1, 0, 0), (0.05, 0.05), "acrylic")
+    # head-on at the edge x = 0.025, in the plate's plane: the rim acts like a point wall
+    v = _rebound(plate, [0.025 + RADIUS + 1e-6, 0, 0], [-1.0, 0, 0])
+    assert v[0] > 0.45 and abs(v[2]) < 1e-12
+    # from below, the plate is as solid as from above
+    v = _rebound(plate, [0, 0, -RADIUS - 1e-6], [0, 0, 1.0])
+    assert v[2] == pytest.approx(-0.5, rel=0.01)
+
+
+def test_sphere_rolls_across_mesh_edges_without_a_bump():
+    """Across the shared diagonal of a 2-triangle rectangle the sphere feels one contact:
+    the duplicate edge contact of the neighbouring triangle is dropped."""
+    mesh = Mesh.rectangle((0, 0, 0), (0.1, 0.1), "acrylic")
+    sim_mesh, sim_plane = (_resting(w) for w in (mesh, floor()))
+    for sim in (sim_mesh, sim_plane):
+        sim.run(int(0.1 / sim.dt))  # 0.1 s at 0.3 m/s: crosses the diagonal y = x
+    assert sim_mesh.state.position[0, 0] > 0.005
+    assert np.allclose(sim_mesh.state.position, sim_plane.state.position, atol=1e-9)
+    assert np.allclose(sim_mesh.state.velocity, sim_plane.state.velocity, atol=1e-6)
+
+
+def _resting(wall):
+    mass = SOY.density * 4 / 3 * np.pi * RADIUS**3
+    from demcal.contact.hertz_mindlin import effective_youngs
+    from tests.engine_cases import ACRYLIC
+    delta0 = (3 * mass * G / (4 * effective_youngs(SOY, ACRYLIC) * np.sqrt(RADIUS))) ** (2 / 3)
+    v = 0.3
+    state = ParticleState.spheres([[-0.02, -0.005, RADIUS - delta0]], RADIUS, SOY.density,
+                                  velocity=[[v, 0, 0]], angular_velocity=[[0, v / RADIUS, 0]])
+    return Simulation(model(e=0.5, mu_s=0.5), state, [wall], gravity=(0, 0, -G))
+
+
+@pytest.mark.parametrize("inside", [True, False])
+def test_cylinder_shell_rebounds_inside_and_outside(inside):
+    radius = 0.02
+    cyl = Cylinder((0, 0, -0.05), (0, 0, 1), radius, 0.1, "acrylic")
+    x0 = radius - RADIUS - 1e-6 if inside else radius + RADIUS + 1e-6
+    v = _rebound(cyl, [x0, 0, 0], [1.0 if inside else -1.0, 0, 0])
+    assert v[0] == pytest.approx(-0.5 if inside else 0.5, rel=0.01)
+    assert abs(v[1]) + abs(v[2]) < 1e-9
+
+
+def test_faceted_mesh_cylinder_holds_like_the_analytic_one():
+    """A 96-facet STL-style cylinder and the exact one rebound a radial hit at a facet's
+    middle alike (the flat face sits 0.05 % inside the circle). (A hit on the concave edge
+    between two facets touches both faces: two contacts, each damped with the full m*,
+    rebound lower; meshes fine enough for the particle size make that rare.)"""
+    radius = 0.02
+    exact = Cylinder((0, 0, -0.05), (0, 0, 1), radius, 0.1, "acrylic")
+    mesh = Mesh.cylinder((0, 0, -0.05), radius, 0.1, "acrylic", segments=96)
+    mid = math.pi / 96  # the middle of the first facet
+    u = np.array([math.cos(mid), math.sin(mid), 0.0])
+    v_exact = _rebound(exact, (radius - RADIUS - 0.5e-3) * u, u)
+    v_mesh = _rebound(mesh, (radius - RADIUS - 0.5e-3) * u, u)
+    assert v_mesh @ u == pytest.approx(v_exact @ u, rel=0.01)
+    assert v_exact @ u == pytest.approx(-0.5, rel=0.01)
+
+
+def test_stl_round_trip(tmp_path):
+    mesh = Mesh.cylinder((0, 0, 0), 0.02, 0.12, "acrylic", segments=12)
+    path = tmp_path / "cyl.stl"
+    mesh.to_stl(path)
+    back = Mesh.from_stl(path, "acrylic")
+    assert back.faces.shape == mesh.faces.shape
+    a = np.sort(mesh.vertices[mesh.faces].reshape(-1, 9), axis=0)
+    b = np.sort(back.vertices[back.faces].reshape(-1, 9), axis=0)
+    assert np.allclose(a, b, atol=1e-9)  # STL stores float32
+
+
+def test_resting_sphere_loads_the_floor_with_its_weight():
+    sim = _resting(floor())
+    sim.state.velocity[:] = 0
+    sim.state.angular_velocity[:] = 0
+    sim.run(2000)
+    weight = sim.state.mass[0] * G
+    assert sim.wall_force(0)[2] == pytest.approx(-weight, rel=1e-3)
+    assert sim.wall_contacts().force[0, 2] == pytest.approx(weight, rel=1e-3)
+
+
+def test_moving_wall_with_time_dependent_velocity_lifts_a_sphere():
+    """A floor accelerating upward at a = 2 m/s^2 (velocity a t, a function of time) carries
+    a resting sphere: both follow z = z0 + a t^2 / 2 (exact under the midpoint rule)."""
+    a = 2.0
+    lift = Plane((0, 0, 0), (0, 0, 1), "acrylic", velocity=lambda t: (0.0, 0.0, a * t))
+    sim = _resting(lift)
+    sim.state.velocity[:] = 0
+    sim.state.angular_velocity[:] = 0
+    z0 = sim.state.position[0, 2]
+    t_end = 0.2
+    sim.run(round(t_end / sim.dt))
+    t = sim.time
+    assert sim._walls[1][0, 2] == pytest.approx(a * t**2 / 2, rel=1e-9)
+    assert sim.state.velocity[0, 2] == pytest.approx(a * t, rel=0.01)
+    # the overlap grows with the load m (g + a): the sphere sits slightly lower
+    assert sim.state.position[0, 2] - z0 == pytest.approx(a * t**2 / 2, abs=2e-5)
