@@ -1,74 +1,209 @@
-"""Engine throughput on a settling bed of SN29 spheres (demcal side of issue 3's benchmark).
+"""Engine throughput, demcal beside LIGGGHTS, on the same cases (issue 3's benchmark).
 
-Usage: python benchmarks/engine.py [--quick] [--steps N]
+Usage: python benchmarks/engine.py [--quick] [--no-liggghts] [--steps N] [--settle N]
 
-Prints particle-steps per second, time per contact evaluation and JIT compile time for a box of
-N spheres (7.1 mm, SN29 on acrylic, dt = 1.5e-5 s) dropped from a loose lattice onto the floor.
-The LIGGGHTS side of the comparison is still to be added (issue 3).
+Cases (SN29 beans of 7.1 mm, the paper's SN29-acrylic and SN29-SN29 pair parameters,
+rolling law `cdt` on both engines, dt = 1.5e-5 s):
+- box N: N beans dropped from a loose jittered lattice into a box of five planes; after
+  ``--settle`` untimed steps, ``--steps`` timed steps on the bed (N = 1,000, 10,000, 100,000);
+- repose: about 480 beans inserted (seeded) into a 40 mm x 300 mm STL cylinder on a
+  200 x 200 mm STL plate, settled 40,000 steps, the cylinder lifted at 0.1 m/s for 80,000
+  steps and the pile left 40,000 more: the whole run is timed, as in the paper's test.
+``--quick``: the repose case and the 10,000 box only.
+
+Prints per case and engine (N: particles left at the end; both engines drop those that leave
+the domain, beans rolling off the plate): particle-steps per second, µs per particle-step, time per
+contact, memory per particle; JIT compile time; the ratio demcal/LIGGGHTS throughput at
+equal cores (demcal's kernels are serial; LIGGGHTS also on 2 MPI ranks for reference).
+The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import subprocess
+import sys
+import tempfile
 import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from demcal.contact.hertz_mindlin import HertzMindlin
-from demcal.engine.simulation import Simulation
-from demcal.engine.state import ParticleState
-from demcal.geometry.walls import Plane
-from demcal.materials import load_interaction, load_material
+sys.path.insert(0, os.path.dirname(__file__))
+
+import liggghts_side  # noqa: E402
+
+from demcal.contact.hertz_mindlin import HertzMindlin  # noqa: E402
+from demcal.engine.insertion import CylinderRegion, SizeDistribution, insert_spheres  # noqa: E402
+from demcal.engine.simulation import Simulation  # noqa: E402
+from demcal.engine.state import ParticleState  # noqa: E402
+from demcal.geometry.walls import Mesh, Plane  # noqa: E402
+from demcal.materials import load_interaction, load_material  # noqa: E402
 
 DT = 1.5e-5
+SOY, ACRYLIC = load_material("soybean_sn29"), load_material("acrylic")
+RADIUS = 0.5 * SOY.particle.diameter
 
 
-def settling_box(n: int, seed: int = 0) -> Simulation:
-    soy, acrylic = load_material("soybean_sn29"), load_material("acrylic")
-    model = HertzMindlin((soy, acrylic), (load_interaction("soybean_sn29", "acrylic"),
-                                          load_interaction("soybean_sn29", "soybean_sn29")))
-    r = 0.5 * soy.particle.diameter
+@dataclass
+class WallSpec:
+    """A plane ``axis = offset`` with ``normal`` (LIGGGHTS primitive) or an STL mesh."""
+
+    kind: str
+    axis: str = ""
+    offset: float = 0.0
+    normal: tuple = ()
+    mesh: Mesh | None = None
+
+
+@dataclass
+class Phase:
+    steps: int
+    timed: bool
+    mesh_velocities: dict = field(default_factory=dict)  # wall index -> velocity
+
+
+@dataclass
+class Case:
+    name: str
+    positions: np.ndarray
+    radii: np.ndarray
+    walls: list[WallSpec]
+    domain: tuple
+    phases: list[Phase]
+    dt: float = DT
+    skin: float = RADIUS
+    density: float = SOY.density
+    particle_material = SOY
+    wall_material = ACRYLIC
+    particle_pair = load_interaction("soybean_sn29", "soybean_sn29")
+    wall_pair = load_interaction("soybean_sn29", "acrylic")
+
+    @property
+    def n(self) -> int:
+        return len(self.radii)
+
+    @property
+    def timed_steps(self) -> int:
+        return sum(p.steps for p in self.phases if p.timed)
+
+
+def box_case(n: int, settle: int, steps: int, seed: int = 0) -> Case:
     side = int(np.ceil(np.sqrt(n / 4)))  # a box about four layers deep at rest
     layers = int(np.ceil(n / side**2))
     grid = np.stack(np.meshgrid(np.arange(side), np.arange(side), np.arange(layers),
                                 indexing="ij"), -1).reshape(-1, 3)[:n]
     rng = np.random.default_rng(seed)
     # a loose jittered lattice, so the columns collapse into a random bed
-    pos = (grid * 2.6 + 1.3) * r + rng.uniform(-0.25, 0.25, grid.shape) * r
-    state = ParticleState.spheres(pos, r, soy.density)
-    width = side * 2.6 * r + 2.6 * r
-    walls = [Plane((0, 0, 0), (0, 0, 1), "acrylic"),
-             Plane((0, 0, 0), (1, 0, 0), "acrylic"), Plane((width, 0, 0), (-1, 0, 0), "acrylic"),
-             Plane((0, 0, 0), (0, 1, 0), "acrylic"), Plane((0, width, 0), (0, -1, 0), "acrylic")]
-    top = layers * 2.6 * r + 2.6 * r
-    return Simulation(model, state, walls, dt=DT, domain=((0, 0, 0), (width, width, top)))
+    pos = (grid * 2.6 + 1.3) * RADIUS + rng.uniform(-0.25, 0.25, grid.shape) * RADIUS
+    width = side * 2.6 * RADIUS + 2.6 * RADIUS
+    top = layers * 2.6 * RADIUS + 2.6 * RADIUS
+    walls = [WallSpec("plane", "z", 0.0, (0, 0, 1)),
+             WallSpec("plane", "x", 0.0, (1, 0, 0)), WallSpec("plane", "x", width, (-1, 0, 0)),
+             WallSpec("plane", "y", 0.0, (0, 1, 0)), WallSpec("plane", "y", width, (0, -1, 0))]
+    pad = 0.01
+    domain = ((-pad, -pad, -pad), (width + pad, width + pad, top + pad))
+    return Case(f"box {n:,}", pos, np.full(n, RADIUS), walls, domain,
+                [Phase(settle, False), Phase(steps, True)])
+
+
+def repose_case(seed: int = 1) -> Case:
+    cyl_r, cyl_h = 0.02, 0.3
+    pos, rad = insert_spheres(CylinderRegion((0, 0, 0.0005), cyl_r - 0.0003, cyl_h - 0.001),
+                              SizeDistribution.normal(SOY.particle.diameter, 0.2e-3), 480,
+                              seed=seed)
+    walls = [WallSpec("mesh", mesh=Mesh.rectangle((0, 0, 0), (0.2, 0.2), "acrylic")),
+             WallSpec("mesh", mesh=Mesh.cylinder((0, 0, 0), cyl_r, cyl_h, "acrylic",
+                                                 segments=48))]
+    domain = ((-0.12, -0.12, -0.01), (0.12, 0.12, cyl_h + 0.16))
+    lift = (0.0, 0.0, 0.1)
+    return Case("repose", pos, rad, walls, domain,
+                [Phase(40_000, True), Phase(80_000, True, {1: lift}),
+                 Phase(40_000, True, {1: (0.0, 0.0, 0.0)})])
+
+
+def run_demcal(case: Case) -> dict:
+    model = HertzMindlin((SOY, ACRYLIC), (case.wall_pair, case.particle_pair),
+                         rolling="cdt_relative")
+    state = ParticleState.spheres(case.positions, case.radii, case.density)
+    walls = [Plane(_point(w), w.normal, "acrylic") if w.kind == "plane" else w.mesh
+             for w in case.walls]
+    # particles leaving the domain are dropped, as LIGGGHTS drops them
+    sim = Simulation(model, state, walls, dt=case.dt, bounds=case.domain)
+    wall_s, contacts, work = 0.0, [], 0
+    for phase in case.phases:
+        for k, v in phase.mesh_velocities.items():
+            sim.set_wall_velocity(k, v)
+        t0 = time.perf_counter()
+        sim.run(phase.steps)
+        if phase.timed:
+            wall_s += time.perf_counter() - t0
+            contacts.append(sim.contacts() + sim.wall_contacts().i.size)
+            work += phase.steps * int((~state.removed).sum())
+    return {"seconds": wall_s, "contacts": float(np.mean(contacts)), "work": work,
+            "left": int((~state.removed).sum()), "bytes": sim.memory_bytes()}
+
+
+def _point(w: WallSpec):
+    p = [0.0, 0.0, 0.0]
+    p["xyz".index(w.axis)] = w.offset
+    return tuple(p)
+
+
+def jit_compile_seconds() -> float:
+    """First run in a fresh process with an empty numba cache: compile time plus a tiny run."""
+    code = ("import time; t=time.perf_counter(); import sys; sys.path.insert(0, 'benchmarks');"
+            "import engine; engine.run_demcal(engine.box_case(8, 1, 1));"
+            "print(time.perf_counter()-t)")
+    with tempfile.TemporaryDirectory() as cache:
+        env = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                             text=True, check=True, cwd=os.path.dirname(os.path.dirname(
+                                 os.path.abspath(__file__))))
+    return float(out.stdout.strip().splitlines()[-1])
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="N = 1,000 and 10,000 only")
-    parser.add_argument("--steps", type=int, default=2000, help="timed steps per case")
-    parser.add_argument("--settle", type=int, default=15000, help="untimed steps first")
+    parser.add_argument("--quick", action="store_true", help="repose and 10,000 box only")
+    parser.add_argument("--no-liggghts", action="store_true", help="demcal side only")
+    parser.add_argument("--steps", type=int, default=2000, help="timed steps per box")
+    parser.add_argument("--settle", type=int, default=15000, help="untimed box steps first")
     args = parser.parse_args()
-    sizes = [1_000, 10_000] if args.quick else [1_000, 10_000, 100_000]
+    sizes = [10_000] if args.quick else [1_000, 10_000, 100_000]
+    cases = [repose_case()] + [box_case(n, args.settle, args.steps) for n in sizes]
 
-    t0 = time.perf_counter()
-    settling_box(8).run(2)
-    compile_s = time.perf_counter() - t0
-    print(f"JIT compile (or cache load) + first steps: {compile_s:.2f} s")
-    print(f"{'N':>8} {'steps':>6} {'wall s':>8} {'Mpart-steps/s':>14} {'us/part-step':>13} "
-          f"{'contacts/N':>10} {'ns/contact':>11}")
-    for n in sizes:
-        sim = settling_box(n)
-        sim.run(args.settle)  # let the bed form before timing
-        contacts = sim.contacts()
-        t0 = time.perf_counter()
-        sim.run(args.steps)
-        wall = time.perf_counter() - t0
-        rate = n * args.steps / wall
-        per_contact = wall / (args.steps * max(contacts, 1)) * 1e9
-        print(f"{n:>8} {args.steps:>6} {wall:>8.2f} {rate / 1e6:>14.3f} {1e6 / rate:>13.3f} "
-              f"{contacts / n:>10.2f} {per_contact:>11.1f}")
+    print(f"JIT compile (fresh cache) + first steps: {jit_compile_seconds():.1f} s")
+    run_demcal(box_case(8, 1, 1))  # load the cache in this process
+    head = (f"{'case':>10} {'engine':>15} {'N':>7} {'steps':>7} {'wall s':>8} "
+            f"{'Mpart-steps/s':>13} {'us/part-step':>12} {'ns/contact':>10} {'kB/part':>8}")
+    print(head)
+    ratios = []
+    for case in cases:
+        d = run_demcal(case)
+        # particle-steps: each phase's steps times the particles left at its end
+        rate = d["work"] / d["seconds"]
+        per_contact = d["seconds"] / (case.timed_steps * max(d["contacts"], 1)) * 1e9
+        print(f"{case.name:>10} {'demcal 1 core':>15} {d['left']:>7} {case.timed_steps:>7} "
+              f"{d['seconds']:>8.2f} {rate / 1e6:>13.3f} {1e6 / rate:>12.3f} "
+              f"{per_contact:>10.0f} {d['bytes'] / case.n / 1e3:>8.2f}", flush=True)
+        if args.no_liggghts:
+            continue
+        for ranks in (1, 2):
+            lig = liggghts_side.run(case, ranks)
+            phases = list(zip(lig["loops"], lig["atoms"], case.phases, strict=True))
+            lig_s = sum(t for t, _, p in phases if p.timed)
+            lig_rate = sum(a * p.steps for _, a, p in phases if p.timed) / lig_s
+            print(f"{'':>10} {f'LIGGGHTS {ranks} rank':>15} {lig['atoms'][-1]:>7} "
+                  f"{case.timed_steps:>7} "
+                  f"{lig_s:>8.2f} {lig_rate / 1e6:>13.3f} {1e6 / lig_rate:>12.3f} {'':>10} "
+                  f"{lig['memory_mb'] * 1e3 / case.n:>8.2f}", flush=True)
+            if ranks == 1:
+                ratios.append(rate / lig_rate)
+                print(f"{'':>10} demcal/LIGGGHTS throughput at 1 core: {rate / lig_rate:.2f}")
+    if ratios:
+        print(f"min demcal/LIGGGHTS throughput ratio: {min(ratios):.2f}")
 
 
 if __name__ == "__main__":

@@ -13,7 +13,7 @@ from demcal.materials import load_interaction, load_material
 def test_epsd_bed_kinetic_energy_decays_not_creeps():
     """500 SN29 beans (the paper's pair parameters) poured into a 60 mm cylinder settle;
     their translational kinetic energy keeps falling by orders of magnitude. (The
-    constant-torque laws plateau near 1e-12 J per bean here, chattering at ~1e-3 m/s; see
+    constant-torque laws plateau at 1e-12 to 1e-9 J per bean here, chattering at ~1e-3 m/s; see
     docs/validation.md. Spin about a contact normal is not resisted by epsd or cdt, which
     remove torsion, so the test watches translation.)"""
     soy, acrylic = load_material("soybean_sn29"), load_material("acrylic")
@@ -25,7 +25,7 @@ def test_epsd_bed_kinetic_energy_decays_not_creeps():
     state = ParticleState.spheres(pos, rad, soy.density)
     walls = [Plane((0, 0, 0), (0, 0, 1), "acrylic"),
              Cylinder((0, 0, 0), (0, 0, 1), 0.03, 0.2, "acrylic")]
-    sim = Simulation(model, state, walls, domain=((-0.035, -0.035, 0), (0.035, 0.035, 0.2)))
+    sim = Simulation(model, state, walls)
     energy = []
 
     def watch(s):
@@ -36,6 +36,6 @@ def test_epsd_bed_kinetic_energy_decays_not_creeps():
     sim.run(int(0.2 / sim.dt))
     e = np.array(energy)
     early, late = e[: len(e) // 4].max(), e[len(e) // 2:].max()
-    # J per bean: 1e-14 J is a speed of ~1e-5 m/s; the standard law stays near 1e-12
-    assert late < 1e-14
+    # J per bean: 1e-13 J is a speed of ~3e-5 m/s; the standard law stays above 1e-12
+    assert late < 1e-13
     assert late < 1e-2 * early

@@ -129,3 +129,20 @@ def test_moving_wall_with_time_dependent_velocity_lifts_a_sphere():
     assert sim.state.velocity[0, 2] == pytest.approx(a * t, rel=0.01)
     # the overlap grows with the load m (g + a): the sphere sits slightly lower
     assert sim.state.position[0, 2] - z0 == pytest.approx(a * t**2 / 2, abs=2e-5)
+
+
+def test_sphere_leaving_the_bounds_is_removed_and_stops_counting():
+    """A bean rolling off a finite plate falls out of the simulation's bounds: it is removed
+    (no longer moved or touched); the one left on the plate goes on."""
+    plate = Plate((0, 0, 0), (0, 0, 1), (1, 0, 0), (0.05, 0.05), "acrylic")
+    state = ParticleState.spheres([[0.02, 0, RADIUS], [-0.01, 0, RADIUS]], RADIUS, SOY.density,
+                                  velocity=[[0.5, 0, 0], [0, 0, 0]])
+    sim = Simulation(model(e=0.5, mu_s=0.5), state, [plate],
+                     bounds=((-0.1, -0.1, -0.05), (0.1, 0.1, 0.1)))
+    sim.run(int(0.3 / sim.dt))
+    assert list(state.removed) == [True, False]
+    assert np.all(state.velocity[0] == 0)
+    where = state.position[0].copy()
+    sim.run(1000)
+    assert np.array_equal(state.position[0], where)
+    assert state.kinetic_energy() < 1e-9  # only the resting bean counts

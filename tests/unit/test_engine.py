@@ -27,10 +27,9 @@ def _forces(sim, brute):
     pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction, t.rolling_model,
             t.rolling_damping)
     grid = sim._grid
-    if brute:
-        grid = (1.0, np.zeros(3), np.ones(3, np.int64), np.zeros(1, np.int64),
-                np.zeros(n, np.int64))
-    kernels.build_cells(s.position, *grid)
+    if brute:  # one cell holding everything: every pair is a candidate
+        grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
+    kernels.build_cells(s.position, s.body, *grid)
     kernels.particle_forces(spheres, pair, hist, sim.dt, grid, force, torque, 0.5, flags)
     assert flags[0] == kernels.OK
     partners = hist[2]

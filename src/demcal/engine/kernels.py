@@ -40,6 +40,10 @@ CYLINDER = 2  # base centre (0:3), unit axis (3:6), radius (6), height (7); a th
 TRIANGLE = 3  # vertices a (0:3), b (3:6), c (6:9); two-sided
 GEOM = 12
 
+# ``body`` of spheres that are not clump members.
+FREE = -1
+REMOVED = -2  # left the simulation's bounds: no longer moved or touched
+
 # Error flags (flags[0] = code, flags[1] = particle, flags[2] = step).
 OK = 0
 HISTORY_OVERFLOW = 1
@@ -152,60 +156,77 @@ def rolling_torque(model, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz,
 # ---------------------------------------------------------------- particle-particle contacts
 
 @njit
-def build_cells(pos, cell_size, origin, dims, cell_start, cell_next):
-    """Linked cell list: cell_start[c] is the first particle of cell c, cell_next the next."""
-    cell_start[:] = -1
-    for i in range(pos.shape[0]):
-        c = _cell_of(pos[i, 0], pos[i, 1], pos[i, 2], cell_size, origin, dims)
+def build_cells(pos, body, cell_size, cell_start, cell_next, frame):
+    """Linked cell list over the particles' current bounding box: cells of ``cell_size``
+    (enlarged when the box would need more cells than ``cell_start`` holds: correct, only
+    slower); cell_start[c] is the first particle of cell c, cell_next the next. ``frame``
+    receives (origin x, y, z, cells nx, ny, nz, cell size) for ``particle_forces``."""
+    n = pos.shape[0]
+    lo = np.full(3, np.inf)
+    hi = np.full(3, -np.inf)
+    for i in range(n):
+        if body[i] == REMOVED:
+            continue
+        for k in range(3):
+            lo[k] = min(lo[k], pos[i, k])
+            hi[k] = max(hi[k], pos[i, k])
+    if lo[0] > hi[0]:  # nothing left
+        lo[:] = 0.0
+        hi[:] = 0.0
+    size = cell_size
+    while True:
+        d0 = int((hi[0] - lo[0]) / size) + 1
+        d1 = int((hi[1] - lo[1]) / size) + 1
+        d2 = int((hi[2] - lo[2]) / size) + 1
+        if d0 * d1 * d2 <= cell_start.shape[0]:
+            break
+        size *= 1.26
+    frame[0], frame[1], frame[2] = lo[0], lo[1], lo[2]
+    frame[3], frame[4], frame[5], frame[6] = d0, d1, d2, size
+    cell_start[: d0 * d1 * d2] = -1
+    for i in range(n):
+        if body[i] == REMOVED:
+            continue
+        ix, iy, iz = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], frame)
+        c = (ix * d1 + iy) * d2 + iz
         cell_next[i] = cell_start[c]
         cell_start[c] = i
 
 
 @njit(inline="always")
-def _cell_coords(x, y, z, cell_size, origin, dims):
-    """Grid cell of a point; points outside the grid fall in its border cells."""
-    ix = min(max(int((x - origin[0]) / cell_size), 0), dims[0] - 1)
-    iy = min(max(int((y - origin[1]) / cell_size), 0), dims[1] - 1)
-    iz = min(max(int((z - origin[2]) / cell_size), 0), dims[2] - 1)
+def _cell_coords(x, y, z, frame):
+    """Cell of a point inside the frame's box (clamped: rounding never leaves it)."""
+    size = frame[6]
+    ix = min(max(int((x - frame[0]) / size), 0), int(frame[3]) - 1)
+    iy = min(max(int((y - frame[1]) / size), 0), int(frame[4]) - 1)
+    iz = min(max(int((z - frame[2]) / size), 0), int(frame[5]) - 1)
     return ix, iy, iz
-
-
-@njit(inline="always")
-def _cell_of(x, y, z, cell_size, origin, dims):
-    ix, iy, iz = _cell_coords(x, y, z, cell_size, origin, dims)
-    return (ix * dims[1] + iy) * dims[2] + iz
 
 
 @njit
 def particle_forces(S, T, H, dt, grid, force, torque, max_overlap, flags):
     """Add particle-particle contact forces and torques; roll the history to H's new half.
 
-    ``grid = (cell_size, origin, dims, cell_start, cell_next)``, built by ``build_cells``;
-    a grid of one cell makes this the all-pairs oracle of the neighbour-search tests.
-    Every array is unpacked here, once: on the per-pair path arrays are only indexed.
+    ``grid = (cell_size, cell_start, cell_next, frame)``, built by ``build_cells``; a
+    cell larger than the system makes this the all-pairs oracle of the neighbour-search
+    tests. Every array is unpacked here, once: on the per-pair path arrays are only indexed.
     """
-    cell_size, origin, dims, cell_start, cell_next = grid
+    cell_start, cell_next, frame = grid[1], grid[2], grid[3]
+    d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
     pos, vel, omg, rad, mass, mtype, body = S
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
     old_partner, old_hist, new_partner, new_hist = H
     max_c = new_partner.shape[1]
     new_partner[:, :] = -1
     for i in range(pos.shape[0]):
+        if body[i] == REMOVED:
+            continue
         count = 0
-        ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], cell_size, origin, dims)
-        for ox in range(-1, 2):
-            cx = ci[0] + ox
-            if cx < 0 or cx >= dims[0]:
-                continue
-            for oy in range(-1, 2):
-                cy = ci[1] + oy
-                if cy < 0 or cy >= dims[1]:
-                    continue
-                for oz in range(-1, 2):
-                    cz = ci[2] + oz
-                    if cz < 0 or cz >= dims[2]:
-                        continue
-                    j = cell_start[(cx * dims[1] + cy) * dims[2] + cz]
+        ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], frame)
+        for cx in range(max(ci[0] - 1, 0), min(ci[0] + 2, d0)):
+            for cy in range(max(ci[1] - 1, 0), min(ci[1] + 2, d1)):
+                for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
+                    j = cell_start[(cx * d1 + cy) * d2 + cz]
                     while j >= 0:
                         # the cheap test first: false for most of the ~30 candidates
                         dx = pos[j, 0] - pos[i, 0]
@@ -298,7 +319,7 @@ def _closest_on_segment(px, py, pz, ax, ay, az, bx, by, bz):
     return ax + t * ex, ay + t * ey, az + t * ez
 
 
-@njit
+@njit(inline="always")
 def closest_point(kind, g, w, px, py, pz):
     """Closest point of wall element ``g[w]`` (of ``kind``) to p, and whether it lies on a
     face (not an edge or vertex).
@@ -387,12 +408,14 @@ def _wall_gap(kind, g, w, px, py, pz):
 
 
 @njit
-def build_wall_candidates(pos, rad, W, skin, cand, ref_pos, wall_shift, flags):
+def build_wall_candidates(pos, rad, body, W, skin, cand, ref_pos, wall_shift, flags):
     """Per sphere, the wall elements within its radius plus ``skin``: a Verlet list that stays
     valid while particles and walls together move less than ``skin / 2``."""
     kind, geom = W[0], W[1]
     cand[:, :] = -1
     for i in range(pos.shape[0]):
+        if body[i] == REMOVED:
+            continue
         count = 0
         for w in range(kind.shape[0]):
             h = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])[0]
@@ -607,7 +630,7 @@ def _gather_clumps(C, body, pos, force, torque, gravity):
 
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H, force, torque,
-              est, max_speed, max_overlap, flags):
+              est, bounds, max_speed, max_overlap, flags):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made.
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
@@ -620,6 +643,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
     (swapped by the caller when the step count is odd). ``WL = (hist, cand, scratch, ref,
     shift, skin, load, impulse)``: wall history, candidate lists and their bookkeeping; the
     force on each wall group at the last step (``load``) and its sum times dt (``impulse``).
+    A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius.
     """
@@ -636,20 +660,26 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
     half = 0.5 * dt
     for s in range(n_steps):
         for i in range(n):
-            if body[i] >= 0:
+            if body[i] != FREE:
                 continue
             inv_m = 1.0 / mass[i]
             for k in range(3):
                 vel[i, k] += half * force[i, k] * inv_m
                 omg[i, k] += half * torque[i, k] * inv_inertia[i]
                 pos[i, k] += dt * vel[i, k]
+            for k in range(3):
+                if pos[i, k] < bounds[0, k] or pos[i, k] > bounds[1, k]:
+                    body[i] = REMOVED
+                    vel[i, :] = 0.0
+                    omg[i, :] = 0.0
+                    break
         if has_clumps:
             _drift_clumps(C, dt, half, qtmp)
             _place_members(C, body, pos, vel_est, omg_est, half, True)
         if n_walls > 0:
             _move_walls(W, dt, wall_shift)
         for i in range(n):
-            free = body[i] < 0
+            free = body[i] == FREE
             inv_m = 1.0 / mass[i]
             for k in range(3):
                 if free:
@@ -657,16 +687,17 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
                     omg_est[i, k] = omg[i, k] + half * torque[i, k] * inv_inertia[i]
                     force[i, k] = mass[i] * gravity[k]
                 else:
+                    vel_est[i, k] = 0.0 if body[i] == REMOVED else vel_est[i, k]
                     force[i, k] = 0.0
                 torque[i, k] = 0.0
-        build_cells(pos, grid[0], grid[1], grid[2], grid[3], grid[4])
+        build_cells(pos, body, grid[0], grid[1], grid[2], grid[3])
         odd = s % 2 == 1
         particle_forces(S_est, T, H_swap if odd else H, dt, grid, force, torque, max_overlap,
                         flags)
         if n_walls > 0 and flags[0] == OK:
-            if _wall_list_stale(pos, wall_ref, wall_shift, wall_skin):
-                build_wall_candidates(pos, rad, W, wall_skin, wall_cand, wall_ref, wall_shift,
-                                      flags)
+            if _wall_list_stale(pos, body, wall_ref, wall_shift, wall_skin):
+                build_wall_candidates(pos, rad, body, W, wall_skin, wall_cand, wall_ref,
+                                      wall_shift, flags)
             load[:, :] = 0.0
             wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand,
                         wall_scratch, force, torque, load, max_overlap, flags)
@@ -682,7 +713,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
                     cmom[c, k] += half * ctorque[c, k]
             _place_members(C, body, pos, vel, omg, half, False)
         for i in range(n):
-            free = body[i] < 0
+            if body[i] == REMOVED:
+                continue
+            free = body[i] == FREE
             inv_m = 1.0 / mass[i]
             v2 = 0.0
             for k in range(3):
@@ -701,13 +734,15 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
 
 
 @njit(inline="always")
-def _wall_list_stale(pos, ref_pos, wall_shift, skin):
+def _wall_list_stale(pos, body, ref_pos, wall_shift, skin):
     """Whether some sphere and some wall may together have moved half the skin."""
     moved = 0.0
     for w in range(wall_shift.shape[0]):
         moved = max(moved, wall_shift[w])
     d2 = 0.0
     for i in range(pos.shape[0]):
+        if body[i] == REMOVED:
+            continue
         d2 = max(d2, (pos[i, 0] - ref_pos[i, 0]) ** 2 + (pos[i, 1] - ref_pos[i, 1]) ** 2
                  + (pos[i, 2] - ref_pos[i, 2]) ** 2)
     return math.sqrt(d2) + moved > 0.5 * skin

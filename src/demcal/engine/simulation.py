@@ -59,17 +59,19 @@ class Simulation:
         copies of their elements, not the objects).
     gravity : acceleration [m/s^2], a vector or a function of time returning one.
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
-    domain : (lower, upper) corners [m] of the neighbour grid; particles outside still
-        interact, in the border cells. Default: the particles' bounding box, padded.
     max_contacts : contact-history slots per particle (and per particle for walls).
     max_wall_candidates : wall elements a particle may have within its radius plus the skin.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
+    bounds : (lower, upper) corners [m]; a free sphere whose centre leaves them is removed
+        from the run, as LIGGGHTS drops atoms leaving its box (beans rolling off a plate
+        would otherwise fall for ever). Default: no bounds.
     """
 
     def __init__(self, model: HertzMindlin, state: ParticleState, walls: list[Wall] = (),
-                 gravity=(0.0, 0.0, -9.81), dt: float | None = None, domain=None,
+                 gravity=(0.0, 0.0, -9.81), dt: float | None = None,
                  max_contacts: int = 16, max_speed: float = 100.0, max_overlap: float = 0.1,
-                 max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY):
+                 max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY,
+                 bounds=None):
         self.model = model
         self.tables = model.tables()
         self.state = state
@@ -84,6 +86,10 @@ class Simulation:
         if motion_every < 1:
             raise ConfigError(f"motion_every = {motion_every}: must be >= 1 step")
         self.motion_every = int(motion_every)
+        self._bounds = (np.array([[-np.inf] * 3, [np.inf] * 3]) if bounds is None
+                        else np.array(bounds, dtype=float).reshape(2, 3))
+        if not np.all(self._bounds[1] > self._bounds[0]):
+            raise ConfigError(f"bounds = {bounds!r}: need upper > lower in x, y and z")
         self.observers: list[Observer] = []
         self._check_types()
         self.rayleigh_dt = self._rayleigh_time()
@@ -107,7 +113,7 @@ class Simulation:
         self._clump_force = c.mass[:, None] * self.gravity[None, :]
         self._clump_torque = np.zeros((c.n, 3))
         self._setup_walls(max_contacts, max_wall_candidates)
-        self._setup_grid(domain)
+        self._setup_grid()
 
     # ------------------------------------------------------------------ set-up
 
@@ -141,6 +147,7 @@ class Simulation:
             groups.append(np.full(k.size, g, dtype=np.int64))
         kind = self._cat(kinds, 0, np.int64)
         self._group = self._cat(groups, 0, np.int64)
+        self._wall_velocity = [w.velocity for w in self.walls]
         self._walls = (kind, self._cat(rows, (0, kernels.GEOM), float),
                        np.zeros((kind.size, 3)),
                        self._cat(types, 0, np.int64), self._group)
@@ -166,7 +173,15 @@ class Simulation:
     def _set_wall_velocities(self, t: float) -> None:
         vel = self._walls[2]
         for g, wall in enumerate(self.walls):
-            vel[self._group == g] = wall.velocity_at(t)
+            vel[self._group == g] = wall.velocity_at(t, self._wall_velocity[g])
+
+    def set_wall_velocity(self, wall: int, velocity) -> None:
+        """From now on move ``walls[wall]`` at ``velocity``: a vector [m/s] or a function of
+        time (the wall objects themselves are not changed)."""
+        if not 0 <= wall < len(self.walls):
+            raise ConfigError(f"wall = {wall}: must index the {len(self.walls)} walls")
+        self._wall_velocity[wall] = velocity
+        self._set_wall_velocities(self.time)
 
     def _gravity_at(self, t: float) -> np.ndarray:
         g = np.asarray(self._gravity_fn(t), dtype=float)
@@ -174,22 +189,13 @@ class Simulation:
             raise ConfigError(f"gravity at t = {t:g} s = {g!r}: must be a finite 3-vector")
         return g
 
-    def _setup_grid(self, domain) -> None:
-        r_max = float(self.state.radius.max()) if self.state.n else 1.0
-        cell_size = 2.0 * r_max
-        if domain is None:
-            pos = self.state.position
-            lo = pos.min(axis=0) - 2 * r_max if self.state.n else np.zeros(3)
-            hi = pos.max(axis=0) + 2 * r_max if self.state.n else np.ones(3)
-        else:
-            lo, hi = (np.asarray(c, dtype=float) for c in domain)
-        dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
-        # cap the grid at ~8 cells per particle; larger cells stay correct, only slower
-        while np.prod(dims) > max(8 * self.state.n, 64):
-            cell_size *= 1.25
-            dims = np.maximum(np.ceil((hi - lo) / cell_size).astype(np.int64), 1)
-        self._grid = (cell_size, lo, dims, np.full(int(np.prod(dims)), -1, dtype=np.int64),
-                      np.full(self.state.n, -1, dtype=np.int64))
+    def _setup_grid(self) -> None:
+        """Cells of the largest diameter over the particles' bounding box, at most 8 per
+        particle (a sparse spread of particles gets larger cells)."""
+        n = self.state.n
+        r_max = float(self.state.radius.max()) if n else 1.0
+        self._grid = (2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
+                      np.full(n, -1, dtype=np.int64), np.zeros(7))
 
     # ------------------------------------------------------------------ running
 
@@ -199,7 +205,7 @@ class Simulation:
 
     @property
     def time_dependent(self) -> bool:
-        return self._gravity_fn is not None or any(w.moving_in_time for w in self.walls)
+        return self._gravity_fn is not None or any(callable(v) for v in self._wall_velocity)
 
     def add_observer(self, every: int, fn: Callable[[Simulation], None]) -> None:
         """Call ``fn(self)`` every ``every`` steps during ``run``."""
@@ -239,7 +245,7 @@ class Simulation:
         done = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
                                  1.0 / s.inertia, clumps, pair, self._walls, self._wall_book,
                                  self._grid, self._hist, self._force, self._torque, self._est,
-                                 self.max_speed, self.max_overlap, self._flags)
+                                 self._bounds, self.max_speed, self.max_overlap, self._flags)
         if done % 2 == 1:  # the latest histories are in the second buffers
             h, w = self._hist, self._wall_book[0]
             self._hist = (h[2], h[3], h[0], h[1])
@@ -297,6 +303,13 @@ class Simulation:
     def wall_force(self, wall: int) -> np.ndarray:
         """Force [N] the particles exert on ``walls[wall]`` at the latest step."""
         return self._wall_book[6][wall].copy()
+
+    def memory_bytes(self) -> int:
+        """Bytes held in the arrays of the state, histories, walls and neighbour grid."""
+        arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(), *self._hist,
+                  *self._wall_book[0], *self._wall_book[1:], *self._walls, *self._grid,
+                  self._force, self._torque, *self._est]
+        return int(sum(a.nbytes for a in arrays if isinstance(a, np.ndarray)))
 
     def wall_impulse(self, wall: int) -> np.ndarray:
         """Time integral [N s] of the force on ``walls[wall]`` since the start."""

@@ -133,7 +133,13 @@ class ParticleState:
 
     @property
     def free(self) -> np.ndarray:
-        return self.body < 0
+        """Spheres moving on their own (not clump members, not removed)."""
+        return self.body == -1
+
+    @property
+    def removed(self) -> np.ndarray:
+        """Spheres that left the simulation's bounds."""
+        return self.body == -2
 
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy of free spheres and clumps [J]."""

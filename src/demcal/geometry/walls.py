@@ -48,17 +48,15 @@ class Wall:
     material: str
     velocity: Velocity
 
-    def velocity_at(self, t: float) -> np.ndarray:
-        v = self.velocity(t) if callable(self.velocity) else self.velocity
+    def velocity_at(self, t: float, velocity: Velocity | None = None) -> np.ndarray:
+        """The velocity [m/s] at time ``t``: of this wall, or ``velocity`` if given."""
+        velocity = self.velocity if velocity is None else velocity
+        v = velocity(t) if callable(velocity) else velocity
         v = np.asarray(v, dtype=float).reshape(3)
         if not np.all(np.isfinite(v)):
             raise ConfigError(f"{type(self).__name__} velocity at t = {t:g} s: {v.tolist()} "
                               "is not finite")
         return v
-
-    @property
-    def moving_in_time(self) -> bool:
-        return callable(self.velocity)
 
     def elements(self) -> tuple[np.ndarray, np.ndarray]:
         """(kinds (E,), geometry rows (E, GEOM)) for the kernels."""
@@ -181,12 +179,14 @@ class Mesh(Wall):
         vertices, faces = np.unique(tri, axis=0, return_inverse=True)
         return cls(vertices, faces.reshape(-1, 3), material, velocity)
 
-    def to_stl(self, path: str | Path) -> None:
+    def to_stl(self, path: str | Path, ascii: bool = False) -> None:
+        """Write a binary STL, or an ASCII one (the flavour LIGGGHTS reads)."""
+        from stl import Mode
         from stl import mesh as stl_mesh
 
         data = stl_mesh.Mesh(np.zeros(self.faces.shape[0], dtype=stl_mesh.Mesh.dtype))
         data.vectors[:] = self.vertices[self.faces]
-        data.save(str(path))
+        data.save(str(path), mode=Mode.ASCII if ascii else Mode.BINARY)
 
     @classmethod
     def cylinder(cls, base, radius: float, height: float, material: str, segments: int = 48,
