@@ -32,14 +32,14 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
 
-import liggghts_side  # noqa: E402
+import liggghts_side
 
-from demcal.contact.hertz_mindlin import HertzMindlin  # noqa: E402
-from demcal.engine.insertion import CylinderRegion, SizeDistribution, insert_spheres  # noqa: E402
-from demcal.engine.simulation import Simulation  # noqa: E402
-from demcal.engine.state import ParticleState  # noqa: E402
-from demcal.geometry.walls import Mesh, Plane  # noqa: E402
-from demcal.materials import load_interaction, load_material  # noqa: E402
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.engine.insertion import CylinderRegion, SizeDistribution, insert_spheres
+from demcal.engine.simulation import Simulation
+from demcal.engine.state import ParticleState
+from demcal.geometry.walls import Mesh, Plane
+from demcal.materials import load_interaction, load_material
 
 DT = 1.5e-5
 SOY, ACRYLIC = load_material("soybean_sn29"), load_material("acrylic")
