@@ -28,9 +28,10 @@ def _forces(sim, brute):
             t.rolling_damping)
     grid = sim._grid
     if brute:  # one cell holding everything: every pair is a candidate
-        grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
-    kernels.build_cells(s.position, s.body, *grid)
-    kernels.particle_forces(spheres, pair, hist, sim.dt, grid, force, torque, 0.5, flags)
+        grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7),
+                np.full((n, n), -1, np.int64))
+    kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid, grid[4], flags)
+    kernels.particle_forces(spheres, pair, hist, sim.dt, grid[4], force, torque, 0.5, flags)
     assert flags[0] == kernels.OK
     partners = hist[2]
     pairs = {(i, j) for i in range(n) for j in partners[i] if j >= 0}

@@ -51,6 +51,7 @@ NOT_FINITE = 2
 TOO_FAST = 3
 DEEP_OVERLAP = 4
 WALL_OVERFLOW = 5
+NEIGHBOUR_OVERFLOW = 6
 
 
 @njit(inline="always")
@@ -204,20 +205,15 @@ def _cell_coords(x, y, z, frame):
 
 
 @njit
-def particle_forces(S, T, H, dt, grid, force, torque, max_overlap, flags):
-    """Add particle-particle contact forces and torques; roll the history to H's new half.
-
-    ``grid = (cell_size, cell_start, cell_next, frame)``, built by ``build_cells``; a
-    cell larger than the system makes this the all-pairs oracle of the neighbour-search
-    tests. Every array is unpacked here, once: on the per-pair path arrays are only indexed.
-    """
+def build_neighbours(pos, rad, body, skin, grid, nlist, flags):
+    """Verlet list: per sphere i, the spheres j > i of other bodies whose surfaces are
+    within ``skin``, found through the cell list ``grid = (cell_size, cell_start,
+    cell_next, frame)``. Valid while no sphere moves more than skin / 2; a grid of one
+    cell larger than the system makes it the all-pairs oracle of the tests."""
+    build_cells(pos, body, grid[0] + skin, grid[1], grid[2], grid[3])
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
-    pos, vel, omg, rad, mass, mtype, body = S
-    e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
-    old_partner, old_hist, new_partner, new_hist = H
-    max_c = new_partner.shape[1]
-    new_partner[:, :] = -1
+    nlist[:, :] = -1
     for i in range(pos.shape[0]):
         if body[i] == REMOVED:
             continue
@@ -228,59 +224,87 @@ def particle_forces(S, T, H, dt, grid, force, torque, max_overlap, flags):
                 for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
                     j = cell_start[(cx * d1 + cy) * d2 + cz]
                     while j >= 0:
-                        # the cheap test first: false for most of the ~30 candidates
                         dx = pos[j, 0] - pos[i, 0]
                         dy = pos[j, 1] - pos[i, 1]
                         dz = pos[j, 2] - pos[i, 2]
-                        rsum = rad[i] + rad[j]
-                        dist2 = dx * dx + dy * dy + dz * dz
-                        if (j <= i or dist2 >= rsum * rsum
-                                or (body[i] >= 0 and body[i] == body[j])):
-                            j = cell_next[j]
-                            continue
-                        if count >= max_c:
-                            flags[0], flags[1] = HISTORY_OVERFLOW, i
-                            return
-                        dist = math.sqrt(dist2)
-                        nx, ny, nz = dx / dist, dy / dist, dz / dist
-                        delta = rsum - dist
-                        if delta > max_overlap * min(rad[i], rad[j]):
-                            flags[0], flags[1] = DEEP_OVERLAP, i
-                            return
-                        r_ci = rad[i] - 0.5 * delta
-                        r_cj = rad[j] - 0.5 * delta
-                        # velocity of i relative to j at the contact point
-                        a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
-                        b0, b1, b2 = _cross(omg[j, 0], omg[j, 1], omg[j, 2], nx, ny, nz)
-                        vx = vel[i, 0] - vel[j, 0] + r_ci * a0 + r_cj * b0
-                        vy = vel[i, 1] - vel[j, 1] + r_ci * a1 + r_cj * b1
-                        vz = vel[i, 2] - vel[j, 2] + r_ci * a2 + r_cj * b2
-                        old = _find_slot(old_partner, i, j)
-                        h = _history(old_hist, i, old)
-                        ti, tj = mtype[i], mtype[j]
-                        # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
-                        ai, aj = mass[i] * rad[i] ** 2, mass[j] * rad[j] ** 2
-                        out = contact(
-                            delta, nx, ny, nz, vx, vy, vz, omg[i, 0], omg[i, 1], omg[i, 2],
-                            omg[j, 0], omg[j, 1], omg[j, 2], r_ci, r_cj,
-                            rad[i] * rad[j] / rsum, mass[i] * mass[j] / (mass[i] + mass[j]),
-                            1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
-                            beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
-                            h[0], h[1], h[2], h[3], h[4], h[5])
-                        new_partner[i, count] = j
-                        _keep(new_hist, i, count, out)
-                        c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
-                        for k in range(3):
-                            force[i, k] += out[k]
-                            force[j, k] -= out[k]
-                        torque[i, 0] += r_ci * c0 + out[3]
-                        torque[i, 1] += r_ci * c1 + out[4]
-                        torque[i, 2] += r_ci * c2 + out[5]
-                        torque[j, 0] += r_cj * c0 + out[6]
-                        torque[j, 1] += r_cj * c1 + out[7]
-                        torque[j, 2] += r_cj * c2 + out[8]
-                        count += 1
+                        reach = rad[i] + rad[j] + skin
+                        if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
+                                and (body[i] < 0 or body[i] != body[j])):
+                            if count >= nlist.shape[1]:
+                                flags[0], flags[1] = NEIGHBOUR_OVERFLOW, i
+                                return
+                            nlist[i, count] = j
+                            count += 1
                         j = cell_next[j]
+
+
+@njit
+def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags):
+    """Add particle-particle contact forces and torques; roll the history to H's new half.
+
+    ``nlist`` from ``build_neighbours``. Every array is unpacked here, once: on the
+    per-pair path arrays are only indexed, never handed on.
+    """
+    pos, vel, omg, rad, mass, mtype, _body = S
+    e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
+    old_partner, old_hist, new_partner, new_hist = H
+    max_c = new_partner.shape[1]
+    new_partner[:, :] = -1
+    for i in range(pos.shape[0]):
+        count = 0
+        for q in range(nlist.shape[1]):
+            j = nlist[i, q]
+            if j < 0:
+                break
+            dx = pos[j, 0] - pos[i, 0]
+            dy = pos[j, 1] - pos[i, 1]
+            dz = pos[j, 2] - pos[i, 2]
+            rsum = rad[i] + rad[j]
+            dist2 = dx * dx + dy * dy + dz * dz
+            if dist2 >= rsum * rsum:
+                continue
+            if count >= max_c:
+                flags[0], flags[1] = HISTORY_OVERFLOW, i
+                return
+            dist = math.sqrt(dist2)
+            nx, ny, nz = dx / dist, dy / dist, dz / dist
+            delta = rsum - dist
+            if delta > max_overlap * min(rad[i], rad[j]):
+                flags[0], flags[1] = DEEP_OVERLAP, i
+                return
+            r_ci = rad[i] - 0.5 * delta
+            r_cj = rad[j] - 0.5 * delta
+            # velocity of i relative to j at the contact point
+            a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
+            b0, b1, b2 = _cross(omg[j, 0], omg[j, 1], omg[j, 2], nx, ny, nz)
+            vx = vel[i, 0] - vel[j, 0] + r_ci * a0 + r_cj * b0
+            vy = vel[i, 1] - vel[j, 1] + r_ci * a1 + r_cj * b1
+            vz = vel[i, 2] - vel[j, 2] + r_ci * a2 + r_cj * b2
+            old = _find_slot(old_partner, i, j)
+            h = _history(old_hist, i, old)
+            ti, tj = mtype[i], mtype[j]
+            # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
+            ai, aj = mass[i] * rad[i] ** 2, mass[j] * rad[j] ** 2
+            out = contact(
+                delta, nx, ny, nz, vx, vy, vz, omg[i, 0], omg[i, 1], omg[i, 2],
+                omg[j, 0], omg[j, 1], omg[j, 2], r_ci, r_cj,
+                rad[i] * rad[j] / rsum, mass[i] * mass[j] / (mass[i] + mass[j]),
+                1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
+                beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
+                h[0], h[1], h[2], h[3], h[4], h[5])
+            new_partner[i, count] = j
+            _keep(new_hist, i, count, out)
+            c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
+            for k in range(3):
+                force[i, k] += out[k]
+                force[j, k] -= out[k]
+            torque[i, 0] += r_ci * c0 + out[3]
+            torque[i, 1] += r_ci * c1 + out[4]
+            torque[i, 2] += r_ci * c2 + out[5]
+            torque[j, 0] += r_cj * c0 + out[6]
+            torque[j, 1] += r_cj * c1 + out[7]
+            torque[j, 2] += r_cj * c2 + out[8]
+            count += 1
 
 
 @njit(inline="always")
@@ -410,7 +434,8 @@ def _wall_gap(kind, g, w, px, py, pz):
 @njit
 def build_wall_candidates(pos, rad, body, W, skin, cand, ref_pos, wall_shift, flags):
     """Per sphere, the wall elements within its radius plus ``skin``: a Verlet list that stays
-    valid while particles and walls together move less than ``skin / 2``."""
+    valid while particles and walls together move less than ``skin / 2``. Records the
+    positions of this build in ``ref_pos`` (for the neighbour list too)."""
     kind, geom = W[0], W[1]
     cand[:, :] = -1
     for i in range(pos.shape[0]):
@@ -690,14 +715,15 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
                     vel_est[i, k] = 0.0 if body[i] == REMOVED else vel_est[i, k]
                     force[i, k] = 0.0
                 torque[i, k] = 0.0
-        build_cells(pos, body, grid[0], grid[1], grid[2], grid[3])
+        if _lists_stale(pos, body, wall_ref, wall_shift, wall_skin):
+            build_neighbours(pos, rad, body, wall_skin, grid, grid[4], flags)
+            build_wall_candidates(pos, rad, body, W, wall_skin, wall_cand, wall_ref, wall_shift,
+                                  flags)
         odd = s % 2 == 1
-        particle_forces(S_est, T, H_swap if odd else H, dt, grid, force, torque, max_overlap,
-                        flags)
+        if flags[0] == OK:
+            particle_forces(S_est, T, H_swap if odd else H, dt, grid[4], force, torque,
+                            max_overlap, flags)
         if n_walls > 0 and flags[0] == OK:
-            if _wall_list_stale(pos, body, wall_ref, wall_shift, wall_skin):
-                build_wall_candidates(pos, rad, body, W, wall_skin, wall_cand, wall_ref,
-                                      wall_shift, flags)
             load[:, :] = 0.0
             wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand,
                         wall_scratch, force, torque, load, max_overlap, flags)
@@ -734,8 +760,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
 
 
 @njit(inline="always")
-def _wall_list_stale(pos, body, ref_pos, wall_shift, skin):
-    """Whether some sphere and some wall may together have moved half the skin."""
+def _lists_stale(pos, body, ref_pos, wall_shift, skin):
+    """Whether the neighbour and wall lists may be stale: some sphere and some wall (or
+    two spheres: the wall travel is then 0) together moved half the skin."""
     moved = 0.0
     for w in range(wall_shift.shape[0]):
         moved = max(moved, wall_shift[w])

@@ -61,6 +61,9 @@ class Simulation:
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
     max_contacts : contact-history slots per particle (and per particle for walls).
     max_wall_candidates : wall elements a particle may have within its radius plus the skin.
+    max_neighbours : Verlet-list slots per particle (partners j > i within the skin).
+    skin : the Verlet skin as a fraction of the largest radius; the neighbour and wall lists
+        are rebuilt when particles and walls together moved half of it.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
     bounds : (lower, upper) corners [m]; a free sphere whose centre leaves them is removed
         from the run, as LIGGGHTS drops atoms leaving its box (beans rolling off a plate
@@ -71,7 +74,7 @@ class Simulation:
                  gravity=(0.0, 0.0, -9.81), dt: float | None = None,
                  max_contacts: int = 16, max_speed: float = 100.0, max_overlap: float = 0.1,
                  max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY,
-                 bounds=None):
+                 bounds=None, max_neighbours: int = 24, skin: float = 0.3):
         self.model = model
         self.tables = model.tables()
         self.state = state
@@ -112,8 +115,11 @@ class Simulation:
         c = state.clumps
         self._clump_force = c.mass[:, None] * self.gravity[None, :]
         self._clump_torque = np.zeros((c.n, 3))
+        if not 0.0 < skin <= 2.0:
+            raise ConfigError(f"skin = {skin}: must be in (0, 2] (a fraction of the radius)")
+        self._skin = float(skin)
         self._setup_walls(max_contacts, max_wall_candidates)
-        self._setup_grid()
+        self._setup_grid(max_neighbours)
 
     # ------------------------------------------------------------------ set-up
 
@@ -161,7 +167,7 @@ class Simulation:
             np.zeros((max_candidates, 6)),  # per-particle scratch
             np.full((n, 3), np.inf),  # positions at the last candidate build: stale at once
             np.zeros(kind.size),  # wall travel since that build
-            0.5 * r_max,  # skin
+            self._skin * r_max,  # skin
             np.zeros((g, 3)),  # force on each wall at the last step
             np.zeros((g, 3)),  # its time integral
         )
@@ -189,13 +195,14 @@ class Simulation:
             raise ConfigError(f"gravity at t = {t:g} s = {g!r}: must be a finite 3-vector")
         return g
 
-    def _setup_grid(self) -> None:
-        """Cells of the largest diameter over the particles' bounding box, at most 8 per
-        particle (a sparse spread of particles gets larger cells)."""
+    def _setup_grid(self, max_neighbours: int) -> None:
+        """Cells of the largest diameter plus the skin over the particles' bounding box, at
+        most 8 per particle (a sparse spread gets larger cells), and the Verlet list."""
         n = self.state.n
         r_max = float(self.state.radius.max()) if n else 1.0
         self._grid = (2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
-                      np.full(n, -1, dtype=np.int64), np.zeros(7))
+                      np.full(n, -1, dtype=np.int64), np.zeros(7),
+                      np.full((n, max_neighbours), -1, dtype=np.int64))
 
     # ------------------------------------------------------------------ running
 
@@ -269,6 +276,8 @@ class Simulation:
                                   f"{self.max_overlap} of its radius; reduce dt (now "
                                   f"{self.dt:.3g} s) or the impact speed, or check that no "
                                   "particle starts inside a wall",
+            kernels.NEIGHBOUR_OVERFLOW: f"{who} has more neighbours within the skin than "
+                                        f"max_neighbours = {self._grid[4].shape[1]}; raise it",
             kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
                                    f"max_wall_candidates = {self._wall_book[1].shape[1]}; "
                                    "raise it or use a coarser mesh",
