@@ -13,7 +13,8 @@ from demcal.materials import load_interaction, load_material
 def test_epsd_bed_kinetic_energy_decays_not_creeps():
     """500 SN29 beans (the paper's pair parameters) poured into a 60 mm cylinder settle;
     their translational kinetic energy keeps falling by orders of magnitude. (The
-    constant-torque laws plateau at 1e-12 to 1e-9 J per bean here, chattering at ~1e-3 m/s; see
+    constant-torque laws plateau at 1e-13 to 1e-9 J per bean here (it depends on the run), chattering at
+    ~1e-3 m/s; see
     docs/validation.md. Spin about a contact normal is not resisted by epsd or cdt, which
     remove torsion, so the test watches translation.)"""
     soy, acrylic = load_material("soybean_sn29"), load_material("acrylic")
@@ -31,11 +32,8 @@ def test_epsd_bed_kinetic_energy_decays_not_creeps():
     def watch(s):
         energy.append(0.5 * np.mean(s.state.mass * (s.state.velocity**2).sum(axis=1)))
 
-    sim.run(int(0.4 / sim.dt))  # pour and settle
+    sim.run(int(0.8 / sim.dt))  # pour and settle (the last rearrangements end near 0.65 s)
     sim.add_observer(int(0.025 / sim.dt), watch)
     sim.run(int(0.2 / sim.dt))
-    e = np.array(energy)
-    early, late = e[: len(e) // 4].max(), e[len(e) // 2:].max()
-    # J per bean: 1e-13 J is a speed of ~3e-5 m/s; the standard law stays above 1e-12
-    assert late < 1e-13
-    assert late < 1e-2 * early
+    # J per bean: 1e-14 J is a speed of ~1e-5 m/s; the standard law stays above 1e-13
+    assert max(energy) < 1e-14

@@ -1,5 +1,6 @@
 """Engine plumbing: neighbour search vs brute force, reproducibility, bad input."""
 
+import numba
 import numpy as np
 import pytest
 
@@ -31,7 +32,8 @@ def _forces(sim, brute):
         grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7),
                 np.full((n, n), -1, np.int64))
     kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid, grid[4], flags)
-    kernels.particle_forces(spheres, pair, hist, sim.dt, grid[4], force, torque, 0.5, flags)
+    buf = np.zeros((kernels.FORCE_CHUNKS, n, 6))
+    kernels.particle_forces(spheres, pair, hist, sim.dt, grid[4], force, torque, 0.5, flags, buf)
     assert flags[0] == kernels.OK
     partners = hist[2]
     pairs = {(i, j) for i in range(n) for j in partners[i] if j >= 0}
@@ -55,6 +57,19 @@ def test_same_input_same_bits():
     runs = []
     for _ in range(2):
         sim = Simulation(model(mu_s=0.4, mu_r=0.05), random_cluster(seed=3), [floor()])
+        sim.run(300)
+        runs.append(sim.state.position.copy())
+    assert np.array_equal(runs[0], runs[1])
+
+
+def test_serial_and_parallel_pair_loops_give_the_same_bits(monkeypatch):
+    from demcal.engine import simulation
+
+    monkeypatch.setattr(simulation, "PARALLEL_MIN_SPHERES", 1)
+    runs = []
+    for threads in (1, 2):  # 1: the serial loop; 2: the parallel one
+        sim = Simulation(model(mu_s=0.4, mu_r=0.05), random_cluster(seed=5), [floor()],
+                         threads=min(threads, numba.config.NUMBA_NUM_THREADS))
         sim.run(300)
         runs.append(sim.state.position.copy())
     assert np.array_equal(runs[0], runs[1])
@@ -101,3 +116,53 @@ def test_blow_up_stops_with_the_step_and_particle_named():
     sim = Simulation(model(), state, [floor()], gravity=(0, 0, 0))
     with pytest.raises(UnstableSimulationError, match=r"step \d+: particle 0 overlaps"):
         sim.run(200)
+
+
+def test_bad_wall_clump_and_run_input_meets_clear_errors():
+    from demcal.engine.clumps import ClumpTemplate
+    from demcal.geometry.walls import Cylinder, Mesh, Plate
+
+    with pytest.raises(ConfigError, match=r"indices 0\.\.5: must lie in 0\.\.2"):
+        Mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 5]], "acrylic")
+    with pytest.raises(ConfigError, match="Mesh face 0: degenerate triangle"):
+        Mesh([[0, 0, 0], [1, 0, 0], [2, 0, 0]], [[0, 1, 2]], "acrylic")
+    with pytest.raises(ConfigError, match=r"Cylinder radius = -0\.01: must be > 0"):
+        Cylinder((0, 0, 0), (0, 0, 1), -0.01, 0.1, "acrylic")
+    with pytest.raises(ConfigError, match=r"Plate size\[1\] = 0.0: must be > 0"):
+        Plate((0, 0, 0), (0, 0, 1), (1, 0, 0), (0.1, 0.0), "acrylic")
+    with pytest.raises(ConfigError, match="every radius must be > 0"):
+        ClumpTemplate([[0, 0, 0], [1e-3, 0, 0]], [1e-3, 0.0])
+    state = ParticleState.spheres([[0, 0, RADIUS]], RADIUS, SOY.density)
+    with pytest.raises(ConfigError, match=r"bounds = .*: need upper > lower"):
+        Simulation(model(), state, [floor()], bounds=((0, 0, 0), (1, -1, 1)))
+    with pytest.raises(ConfigError, match=r"skin = 5.0: must be in \(0, 2\]"):
+        Simulation(model(), state, [floor()], skin=5.0)
+    with pytest.raises(ConfigError, match=r"gravity at t = 0 s = \[0.0, nan, 0.0\]: must be"):
+        Simulation(model(), state, [floor()], gravity=lambda t: (0.0, float("nan"), 0.0))
+    sim = Simulation(model(), state, [floor()],
+                     gravity=lambda t: (0.0, 0.0, -9.81 if t < 1e-3 else float("inf")))
+    with pytest.raises(ConfigError, match=r"gravity at t = 0.00\d+ s = \[0.0, 0.0, inf\]"):
+        sim.run(1000)
+    assert sim.step > 0  # the steps before the bad value stand
+    with pytest.raises(ConfigError, match="wall = 3: must index the 1 walls"):
+        sim.set_wall_velocity(3, (0, 0, 1))
+
+
+@pytest.mark.parametrize(("limit", "message"), [
+    ({"max_contacts": 1}, "more contacts than max_contacts = 1"),
+    ({"max_neighbours": 2}, "more neighbours within the skin than max_neighbours = 2"),
+])
+def test_crowded_particles_overflow_with_a_clear_error(limit, message):
+    sim = Simulation(model(), random_cluster(), [], gravity=(0, 0, 0), **limit)
+    with pytest.raises(UnstableSimulationError, match=message):
+        sim.run(5)
+
+
+def test_fine_mesh_overflows_the_wall_candidates_with_a_clear_error():
+    from demcal.geometry.walls import Mesh
+
+    state = ParticleState.spheres([[0, 0, RADIUS]], RADIUS, SOY.density)
+    fine = Mesh.cylinder((0, 0, -0.01), 0.5 * RADIUS, 0.02, "acrylic", segments=96)
+    sim = Simulation(model(), state, [fine], gravity=(0, 0, 0), max_wall_candidates=8)
+    with pytest.raises(UnstableSimulationError, match="max_wall_candidates = 8"):
+        sim.run(2)

@@ -22,12 +22,15 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 
 from demcal.engine.jit import njit
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HIST = 9  # numbers kept per contact
+# Fixed chunks of the parallel pair loop: the results are the same bits on any thread count.
+FORCE_CHUNKS = 4
 
 ROLL_STANDARD = 0
 ROLL_CDT = 1
@@ -52,6 +55,7 @@ TOO_FAST = 3
 DEEP_OVERLAP = 4
 WALL_OVERFLOW = 5
 NEIGHBOUR_OVERFLOW = 6
+WALL_HISTORY_OVERFLOW = 7
 
 
 @njit(inline="always")
@@ -238,23 +242,20 @@ def build_neighbours(pos, rad, body, skin, grid, nlist, flags):
                         j = cell_next[j]
 
 
-@njit
-def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags):
-    """Add particle-particle contact forces and torques; roll the history to H's new half.
-
-    ``nlist`` from ``build_neighbours``. Every array is unpacked here, once: on the
-    per-pair path arrays are only indexed, never handed on.
-    """
+@njit(inline="always")
+def _pair_chunk(c, chunks, S, T, H, dt, nlist, max_overlap, flags, mine):
+    """The contacts of chunk c of the spheres i (and their partners j > i), added into
+    ``mine`` (N, 6): force (0:3) and torque (3:6). Arrays are only indexed here."""
     pos, vel, omg, rad, mass, mtype, _body = S
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
     old_partner, old_hist, new_partner, new_hist = H
     max_c = new_partner.shape[1]
-    new_partner[:, :] = -1
-    for i in range(pos.shape[0]):
+    n = pos.shape[0]
+    for i in range(c * n // chunks, (c + 1) * n // chunks):
         count = 0
         for q in range(nlist.shape[1]):
             j = nlist[i, q]
-            if j < 0:
+            if j < 0 or flags[0] != OK:
                 break
             dx = pos[j, 0] - pos[i, 0]
             dy = pos[j, 1] - pos[i, 1]
@@ -265,13 +266,13 @@ def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags):
                 continue
             if count >= max_c:
                 flags[0], flags[1] = HISTORY_OVERFLOW, i
-                return
+                break
             dist = math.sqrt(dist2)
             nx, ny, nz = dx / dist, dy / dist, dz / dist
             delta = rsum - dist
             if delta > max_overlap * min(rad[i], rad[j]):
                 flags[0], flags[1] = DEEP_OVERLAP, i
-                return
+                break
             r_ci = rad[i] - 0.5 * delta
             r_cj = rad[j] - 0.5 * delta
             # velocity of i relative to j at the contact point
@@ -296,15 +297,53 @@ def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags):
             _keep(new_hist, i, count, out)
             c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
             for k in range(3):
-                force[i, k] += out[k]
-                force[j, k] -= out[k]
-            torque[i, 0] += r_ci * c0 + out[3]
-            torque[i, 1] += r_ci * c1 + out[4]
-            torque[i, 2] += r_ci * c2 + out[5]
-            torque[j, 0] += r_cj * c0 + out[6]
-            torque[j, 1] += r_cj * c1 + out[7]
-            torque[j, 2] += r_cj * c2 + out[8]
+                mine[i, k] += out[k]
+                mine[j, k] -= out[k]
+            mine[i, 3] += r_ci * c0 + out[3]
+            mine[i, 4] += r_ci * c1 + out[4]
+            mine[i, 5] += r_ci * c2 + out[5]
+            mine[j, 3] += r_cj * c0 + out[6]
+            mine[j, 4] += r_cj * c1 + out[7]
+            mine[j, 5] += r_cj * c2 + out[8]
             count += 1
+
+
+@njit
+def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
+    """Add particle-particle contact forces and torques; roll the history to H's new half.
+
+    ``nlist`` from ``build_neighbours``. The spheres are cut into ``buf.shape[0]`` fixed
+    chunks (run in parallel by ``particle_forces_parallel``); each chunk adds the forces on
+    its i and their partners j into its own slice of ``buf`` (chunks, N, 6; zero on entry,
+    left zero), summed in chunk order into ``force`` and ``torque`` at the end. The bits
+    depend on the chunk count only: serial and parallel, any threads, give the same result.
+    """
+    H[2][:, :] = -1
+    for c in range(buf.shape[0]):
+        _pair_chunk(c, buf.shape[0], S, T, H, dt, nlist, max_overlap, flags, buf[c])
+    _sum_chunks(force, torque, buf)
+
+
+@njit(parallel=True)
+def particle_forces_parallel(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
+    """``particle_forces`` with the chunks on parallel threads."""
+    H[2][:, :] = -1
+    for c in numba.prange(buf.shape[0]):
+        _pair_chunk(c, buf.shape[0], S, T, H, dt, nlist, max_overlap, flags, buf[c])
+    _sum_chunks(force, torque, buf)
+
+
+@njit(inline="always")
+def _sum_chunks(force, torque, buf):
+    """Add the chunks' shares in chunk order, leaving ``buf`` zero."""
+    chunks = buf.shape[0]
+    for i in range(force.shape[0]):
+        for t in range(chunks):
+            for k in range(3):
+                force[i, k] += buf[t, i, k]
+                torque[i, k] += buf[t, i, 3 + k]
+                buf[t, i, k] = 0.0
+                buf[t, i, 3 + k] = 0.0
 
 
 @njit(inline="always")
@@ -414,10 +453,9 @@ def _closest_on_triangle(g, w, px, py, pz):
     if va <= 0.0 and (d4 - d3) >= 0.0 and (d5 - d6) >= 0.0:
         x, y, z = _closest_on_segment(px, py, pz, bx, by, bz, cx, cy, cz)
         return x, y, z, False
-    denom = 1.0 / (va + vb + vc)
-    v = vb * denom
-    w = vc * denom
-    return (ax + abx * v + acx * w, ay + aby * v + acy * w, az + abz * v + acz * w, True)
+    denom = 1.0 / (va + vb + vc)  # barycentric weights of b and c
+    wb, wc = vb * denom, vc * denom
+    return (ax + abx * wb + acx * wc, ay + aby * wb + acy * wc, az + abz * wb + acz * wc, True)
 
 
 @njit(inline="always")
@@ -485,7 +523,7 @@ def wall_forces(S, T, W, H, dt, cand, scratch, force, torque, wall_load, max_ove
             if scratch[a, 5] == 0.0 and _shadowed(scratch, a, m, group):
                 continue
             if count >= new_partner.shape[1]:
-                flags[0], flags[1] = HISTORY_OVERFLOW, i
+                flags[0], flags[1] = WALL_HISTORY_OVERFLOW, i
                 return
             h = scratch[a, 4]
             delta = rad[i] - h
@@ -655,7 +693,7 @@ def _gather_clumps(C, body, pos, force, torque, gravity):
 
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H, force, torque,
-              est, bounds, max_speed, max_overlap, flags):
+              est, bounds, max_speed, max_overlap, flags, parallel):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made.
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
@@ -721,8 +759,12 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
                                   flags)
         odd = s % 2 == 1
         if flags[0] == OK:
-            particle_forces(S_est, T, H_swap if odd else H, dt, grid[4], force, torque,
-                            max_overlap, flags)
+            if parallel:
+                particle_forces_parallel(S_est, T, H_swap if odd else H, dt, grid[4], force,
+                                         torque, max_overlap, flags, grid[5])
+            else:
+                particle_forces(S_est, T, H_swap if odd else H, dt, grid[4], force, torque,
+                                max_overlap, flags, grid[5])
         if n_walls > 0 and flags[0] == OK:
             load[:, :] = 0.0
             wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand,

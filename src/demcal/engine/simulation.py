@@ -6,6 +6,7 @@ import logging
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import numba
 import numpy as np
 
 from demcal.contact.hertz_mindlin import HertzMindlin, rayleigh_time_step
@@ -20,6 +21,9 @@ DEFAULT_RAYLEIGH_FRACTION = 0.2
 # Steps between evaluations of time-dependent gravity and wall velocities (held constant
 # at their mid-chunk value within the chunk: a midpoint rule).
 DEFAULT_MOTION_EVERY = 100
+# Below this many spheres the pair loop runs serially: starting threads every step costs
+# more than the loop (the results are the same bits either way).
+PARALLEL_MIN_SPHERES = 2000
 
 
 class UnstableSimulationError(DemcalError):
@@ -59,12 +63,15 @@ class Simulation:
         copies of their elements, not the objects).
     gravity : acceleration [m/s^2], a vector or a function of time returning one.
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
-    max_contacts : contact-history slots per particle (and per particle for walls).
+    max_contacts : contact-history slots per particle (partners j > i).
+    max_wall_contacts : contact-history slots per particle for wall elements.
     max_wall_candidates : wall elements a particle may have within its radius plus the skin.
     max_neighbours : Verlet-list slots per particle (partners j > i within the skin).
     skin : the Verlet skin as a fraction of the largest radius; the neighbour and wall lists
         are rebuilt when particles and walls together moved half of it.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
+    threads : threads of the parallel kernels (default: numba's, all cores); results are
+        the same bits for any count.
     bounds : (lower, upper) corners [m]; a free sphere whose centre leaves them is removed
         from the run, as LIGGGHTS drops atoms leaving its box (beans rolling off a plate
         would otherwise fall for ever). Default: no bounds.
@@ -74,7 +81,8 @@ class Simulation:
                  gravity=(0.0, 0.0, -9.81), dt: float | None = None,
                  max_contacts: int = 16, max_speed: float = 100.0, max_overlap: float = 0.1,
                  max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY,
-                 bounds=None, max_neighbours: int = 24, skin: float = 0.3):
+                 bounds=None, max_neighbours: int = 24, skin: float = 0.3,
+                 max_wall_contacts: int = 8, threads: int | None = None):
         self.model = model
         self.tables = model.tables()
         self.state = state
@@ -89,6 +97,10 @@ class Simulation:
         if motion_every < 1:
             raise ConfigError(f"motion_every = {motion_every}: must be >= 1 step")
         self.motion_every = int(motion_every)
+        most = numba.config.NUMBA_NUM_THREADS
+        if threads is not None and not 1 <= threads <= most:
+            raise ConfigError(f"threads = {threads}: must be in 1..{most} (this machine)")
+        self.threads = most if threads is None else int(threads)
         self._bounds = (np.array([[-np.inf] * 3, [np.inf] * 3]) if bounds is None
                         else np.array(bounds, dtype=float).reshape(2, 3))
         if not np.all(self._bounds[1] > self._bounds[0]):
@@ -118,7 +130,7 @@ class Simulation:
         if not 0.0 < skin <= 2.0:
             raise ConfigError(f"skin = {skin}: must be in (0, 2] (a fraction of the radius)")
         self._skin = float(skin)
-        self._setup_walls(max_contacts, max_wall_candidates)
+        self._setup_walls(max_wall_contacts, max_wall_candidates)
         self._setup_grid(max_neighbours)
 
     # ------------------------------------------------------------------ set-up
@@ -192,7 +204,8 @@ class Simulation:
     def _gravity_at(self, t: float) -> np.ndarray:
         g = np.asarray(self._gravity_fn(t), dtype=float)
         if g.shape != (3,) or not np.all(np.isfinite(g)):
-            raise ConfigError(f"gravity at t = {t:g} s = {g!r}: must be a finite 3-vector")
+            raise ConfigError(f"gravity at t = {t:g} s = {g.tolist()}: must be a finite "
+                              "3-vector [m/s^2]")
         return g
 
     def _setup_grid(self, max_neighbours: int) -> None:
@@ -202,7 +215,8 @@ class Simulation:
         r_max = float(self.state.radius.max()) if n else 1.0
         self._grid = (2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
                       np.full(n, -1, dtype=np.int64), np.zeros(7),
-                      np.full((n, max_neighbours), -1, dtype=np.int64))
+                      np.full((n, max_neighbours), -1, dtype=np.int64),
+                      np.zeros((kernels.FORCE_CHUNKS, n, 6)))  # per-chunk forces
 
     # ------------------------------------------------------------------ running
 
@@ -241,6 +255,7 @@ class Simulation:
                     o.fn(self)
 
     def _advance(self, steps: int) -> None:
+        numba.set_num_threads(self.threads)
         s, c = self.state, self.state.clumps
         spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
                    s.material_type, s.body)
@@ -252,7 +267,8 @@ class Simulation:
         done = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
                                  1.0 / s.inertia, clumps, pair, self._walls, self._wall_book,
                                  self._grid, self._hist, self._force, self._torque, self._est,
-                                 self._bounds, self.max_speed, self.max_overlap, self._flags)
+                                 self._bounds, self.max_speed, self.max_overlap, self._flags,
+                                 self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
         if done % 2 == 1:  # the latest histories are in the second buffers
             h, w = self._hist, self._wall_book[0]
             self._hist = (h[2], h[3], h[0], h[1])
@@ -276,6 +292,9 @@ class Simulation:
                                   f"{self.max_overlap} of its radius; reduce dt (now "
                                   f"{self.dt:.3g} s) or the impact speed, or check that no "
                                   "particle starts inside a wall",
+            kernels.WALL_HISTORY_OVERFLOW: f"{who} touches more wall elements than "
+                                           f"max_wall_contacts = "
+                                           f"{self._wall_book[0][0].shape[1]}; raise it",
             kernels.NEIGHBOUR_OVERFLOW: f"{who} has more neighbours within the skin than "
                                         f"max_neighbours = {self._grid[4].shape[1]}; raise it",
             kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
