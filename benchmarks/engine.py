@@ -14,7 +14,8 @@ rolling law `cdt` on both engines, dt = 1.5e-5 s):
 Prints per case and engine (N: particles left at the end; both engines drop those that leave
 the domain, beans rolling off the plate): particle-steps per second, µs per particle-step, time per
 contact, memory per particle; JIT compile time; the ratio demcal/LIGGGHTS throughput at
-equal cores (demcal's kernels are serial; LIGGGHTS also on 2 MPI ranks for reference).
+equal cores: demcal on 1 and 2 threads (its pair loop runs in parallel from 2,000 spheres),
+LIGGGHTS on 1 and 2 MPI ranks.
 The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
 """
 
@@ -123,14 +124,14 @@ def repose_case(seed: int = 1) -> Case:
                  Phase(40_000, True, {1: (0.0, 0.0, 0.0)})])
 
 
-def run_demcal(case: Case) -> dict:
+def run_demcal(case: Case, threads: int = 1) -> dict:
     model = HertzMindlin((SOY, ACRYLIC), (case.wall_pair, case.particle_pair),
                          rolling="cdt_relative")
     state = ParticleState.spheres(case.positions, case.radii, case.density)
     walls = [Plane(_point(w), w.normal, "acrylic") if w.kind == "plane" else w.mesh
              for w in case.walls]
     # particles leaving the domain are dropped, as LIGGGHTS drops them
-    sim = Simulation(model, state, walls, dt=case.dt, bounds=case.domain)
+    sim = Simulation(model, state, walls, dt=case.dt, bounds=case.domain, threads=threads)
     wall_s, contacts, work = 0.0, [], 0
     for phase in case.phases:
         for k, v in phase.mesh_velocities.items():
@@ -181,13 +182,16 @@ def main() -> None:
     print(head)
     ratios = []
     for case in cases:
-        d = run_demcal(case)
-        # particle-steps: each phase's steps times the particles left at its end
-        rate = d["work"] / d["seconds"]
-        per_contact = d["seconds"] / (case.timed_steps * max(d["contacts"], 1)) * 1e9
-        print(f"{case.name:>10} {'demcal 1 core':>15} {d['left']:>7} {case.timed_steps:>7} "
-              f"{d['seconds']:>8.2f} {rate / 1e6:>13.3f} {1e6 / rate:>12.3f} "
-              f"{per_contact:>10.0f} {d['bytes'] / case.n / 1e3:>8.2f}", flush=True)
+        rates = {}
+        for threads in (1, 2):
+            d = run_demcal(case, threads)
+            # particle-steps: each phase's steps times the particles left at its end
+            rates[threads] = rate = d["work"] / d["seconds"]
+            per_contact = d["seconds"] / (case.timed_steps * max(d["contacts"], 1)) * 1e9
+            label = f"demcal {threads} thread"
+            print(f"{case.name:>10} {label:>15} {d['left']:>7} {case.timed_steps:>7} "
+                  f"{d['seconds']:>8.2f} {rate / 1e6:>13.3f} {1e6 / rate:>12.3f} "
+                  f"{per_contact:>10.0f} {d['bytes'] / case.n / 1e3:>8.2f}", flush=True)
         if args.no_liggghts:
             continue
         for ranks in (1, 2):
@@ -199,9 +203,9 @@ def main() -> None:
                   f"{case.timed_steps:>7} "
                   f"{lig_s:>8.2f} {lig_rate / 1e6:>13.3f} {1e6 / lig_rate:>12.3f} {'':>10} "
                   f"{lig['memory_mb'] * 1e3 / case.n:>8.2f}", flush=True)
-            if ranks == 1:
-                ratios.append(rate / lig_rate)
-                print(f"{'':>10} demcal/LIGGGHTS throughput at 1 core: {rate / lig_rate:.2f}")
+            ratios.append(rates[ranks] / lig_rate)
+            print(f"{'':>10} demcal/LIGGGHTS throughput at {ranks} core(s): "
+                  f"{rates[ranks] / lig_rate:.2f}")
     if ratios:
         print(f"min demcal/LIGGGHTS throughput ratio: {min(ratios):.2f}")
 

@@ -12,11 +12,11 @@ from demcal.materials import load_interaction, load_material
 
 def test_epsd_bed_kinetic_energy_decays_not_creeps():
     """500 SN29 beans (the paper's pair parameters) poured into a 60 mm cylinder settle;
-    their translational kinetic energy keeps falling by orders of magnitude. (The
-    constant-torque laws plateau at 1e-13 to 1e-9 J per bean here (it depends on the run), chattering at
-    ~1e-3 m/s; see
-    docs/validation.md. Spin about a contact normal is not resisted by epsd or cdt, which
-    remove torsion, so the test watches translation.)"""
+    once the last rearrangements end their translational kinetic energy stays below
+    1e-14 J per bean. (The constant-torque laws plateau at 1e-13 to 1e-9 J per bean here,
+    depending on the run, chattering at ~1e-3 m/s: see docs/validation.md. Spin about a
+    contact normal is not resisted by epsd or cdt, which remove torsion, so the test
+    watches translation.)"""
     soy, acrylic = load_material("soybean_sn29"), load_material("acrylic")
     model = HertzMindlin((soy, acrylic), (load_interaction("soybean_sn29", "acrylic"),
                                           load_interaction("soybean_sn29", "soybean_sn29")),

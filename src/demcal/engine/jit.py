@@ -1,6 +1,14 @@
 """The numba flags in one place: cached, reproducible (no fastmath) compilation."""
 
+import os
+
 import numba
+
+# The parallel layer: OpenMP starts a parallel loop in ~4 us on the project machine, numba's
+# workqueue in ~100 us and TBB in ~360 us (measured), which would cost more than a step of a
+# 10,000-sphere bed. A user's NUMBA_THREADING_LAYER still wins.
+if "NUMBA_THREADING_LAYER" not in os.environ:
+    numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 # cache=True: a second process loads the compiled kernels instead of compiling again.
 # fastmath=False: the same inputs give the same bits on the same machine.

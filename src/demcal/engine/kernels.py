@@ -328,9 +328,16 @@ def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
 def particle_forces_parallel(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
     """``particle_forces`` with the chunks on parallel threads."""
     H[2][:, :] = -1
-    for c in numba.prange(buf.shape[0]):
-        _pair_chunk(c, buf.shape[0], S, T, H, dt, nlist, max_overlap, flags, buf[c])
-    _sum_chunks(force, torque, buf)
+    chunks = buf.shape[0]
+    for c in numba.prange(chunks):
+        _pair_chunk(c, chunks, S, T, H, dt, nlist, max_overlap, flags, buf[c])
+    for i in numba.prange(force.shape[0]):  # _sum_chunks, in parallel over the spheres
+        for t in range(chunks):
+            for k in range(3):
+                force[i, k] += buf[t, i, k]
+                torque[i, k] += buf[t, i, 3 + k]
+                buf[t, i, k] = 0.0
+                buf[t, i, 3 + k] = 0.0
 
 
 @njit(inline="always")
