@@ -321,7 +321,8 @@ def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
     H[2][:, :] = -1
     for c in range(buf.shape[0]):
         _pair_chunk(c, buf.shape[0], S, T, H, dt, nlist, max_overlap, flags, buf[c])
-    _sum_chunks(force, torque, buf)
+    for i in range(force.shape[0]):
+        _sum_chunks(force, torque, buf, i)
 
 
 @njit(parallel=True)
@@ -331,26 +332,19 @@ def particle_forces_parallel(S, T, H, dt, nlist, force, torque, max_overlap, fla
     chunks = buf.shape[0]
     for c in numba.prange(chunks):
         _pair_chunk(c, chunks, S, T, H, dt, nlist, max_overlap, flags, buf[c])
-    for i in numba.prange(force.shape[0]):  # _sum_chunks, in parallel over the spheres
-        for t in range(chunks):
-            for k in range(3):
-                force[i, k] += buf[t, i, k]
-                torque[i, k] += buf[t, i, 3 + k]
-                buf[t, i, k] = 0.0
-                buf[t, i, 3 + k] = 0.0
+    for i in numba.prange(force.shape[0]):
+        _sum_chunks(force, torque, buf, i)
 
 
 @njit(inline="always")
-def _sum_chunks(force, torque, buf):
-    """Add the chunks' shares in chunk order, leaving ``buf`` zero."""
-    chunks = buf.shape[0]
-    for i in range(force.shape[0]):
-        for t in range(chunks):
-            for k in range(3):
-                force[i, k] += buf[t, i, k]
-                torque[i, k] += buf[t, i, 3 + k]
-                buf[t, i, k] = 0.0
-                buf[t, i, 3 + k] = 0.0
+def _sum_chunks(force, torque, buf, i):
+    """Add sphere i's shares of the chunks in chunk order, leaving them zero."""
+    for t in range(buf.shape[0]):
+        for k in range(3):
+            force[i, k] += buf[t, i, k]
+            torque[i, k] += buf[t, i, 3 + k]
+            buf[t, i, k] = 0.0
+            buf[t, i, 3 + k] = 0.0
 
 
 @njit(inline="always")
