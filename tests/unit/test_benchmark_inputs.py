@@ -1,0 +1,28 @@
+"""The LIGGGHTS side of benchmarks/engine.py writes an input LIGGGHTS can read."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
+
+import engine
+import liggghts_side
+
+
+def test_liggghts_input_carries_the_same_particles_walls_and_steps(tmp_path):
+    case = engine.repose_case()
+    script = liggghts_side.write_input(case, tmp_path).read_text()
+    data = (tmp_path / "particles.data").read_text().splitlines()
+    start = data.index("Atoms") + 2
+    atoms = np.array([[float(x) for x in line.split()] for line in data[start:]])
+    assert atoms.shape == (case.n, 7)  # id type diameter density x y z: plain numbers
+    assert np.allclose(atoms[:, 2], 2 * case.radii) and np.allclose(atoms[:, 4:], case.positions)
+    assert f"{case.n} atoms" in data
+    assert "pair_style gran model hertz tangential history rolling_friction cdt" in script
+    assert "coefficientRollingFriction peratomtypepair 2 0.074 0.0361 0.0361 0.0361" in script
+    assert script.count("\nrun ") == len(case.phases)
+    assert "fix move1 all move/mesh mesh mesh1 linear 0.0 0.0 0.1" in script
+    for k in (0, 1):
+        assert (tmp_path / f"mesh{k}.stl").read_text().startswith("solid")  # ASCII STL
