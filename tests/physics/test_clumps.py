@@ -87,3 +87,21 @@ def _slide_angle(mu_s, rate_deg_s=2.0, start_deg=None, threshold=2e-5):
 @pytest.mark.parametrize("mu_s", [0.3, 0.5])
 def test_clump_on_a_tilting_plane_slides_at_atan_mu(mu_s):
     assert _slide_angle(mu_s) == pytest.approx(math.degrees(math.atan(mu_s)), abs=0.5)
+
+
+def test_clumps_and_spheres_join_into_one_state_and_fall_together():
+    plate = ClumpTemplate.grid(2, 2, 2 * RADIUS)
+    two_plates = ParticleState.clumped(plate, [[0, 0, 0.02], [0.03, 0, 0.02]], SOY.density)
+    beans = ParticleState.spheres([[0.06, 0, 0.02]], RADIUS, SOY.density)
+    state = beans.join(two_plates)
+    assert list(state.body) == [-1, 0, 0, 0, 0, 1, 1, 1, 1]
+    assert state.clumps.n == 2
+    sim = Simulation(model(e=0.3, mu_s=0.5), state, [], gravity=(0, 0, -G))
+    sim.run(1000)
+    t = sim.time
+    # free fall: every body's centre drops g t^2 / 2 whatever it is made of
+    drop = 0.5 * G * t**2
+    assert state.position[0, 2] == pytest.approx(0.02 - drop, rel=1e-9)
+    assert np.allclose(state.clumps.position[:, 2], 0.02 - drop, rtol=1e-9)
+    assert np.allclose(state.momentum(), [0, 0, -G * t * (state.mass[0] + 2 * 4 * state.mass[0])],
+                       rtol=1e-9)
