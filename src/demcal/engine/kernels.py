@@ -165,7 +165,7 @@ def build_cells(pos, body, cell_size, cell_start, cell_next, frame):
     """Linked cell list over the particles' current bounding box: cells of ``cell_size``
     (enlarged when the box would need more cells than ``cell_start`` holds: correct, only
     slower); cell_start[c] is the first particle of cell c, cell_next the next. ``frame``
-    receives (origin x, y, z, cells nx, ny, nz, cell size) for ``particle_forces``."""
+    receives (origin x, y, z, cells nx, ny, nz, cell size) for ``build_neighbours``."""
     n = pos.shape[0]
     lo = np.full(3, np.inf)
     hi = np.full(3, -np.inf)
@@ -705,14 +705,15 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
     which is what keeps the restitution right at coarse steps. The particle history
     alternates between H's two buffers and the wall history between ``wall_hist``'s
     (swapped by the caller when the step count is odd). ``WL = (hist, cand, scratch, ref,
-    shift, skin, load, impulse)``: wall history, candidate lists and their bookkeeping; the
-    force on each wall group at the last step (``load``) and its sum times dt (``impulse``).
+    shift, skin, load, impulse)``: wall history and candidate lists; the positions, wall
+    travel and skin that decide when the neighbour and wall lists are rebuilt; the force on
+    each wall group at the last step (``load``) and its sum times dt (``impulse``).
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius.
     """
     pos, vel, omg, rad, mass, mtype, body = S
-    wall_hist, wall_cand, wall_scratch, wall_ref, wall_shift, wall_skin, load, impulse = WL
+    wall_hist, wall_cand, wall_scratch, ref_pos, shift, skin, load, impulse = WL
     vel_est, omg_est = est
     S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
     H_swap = (H[2], H[3], H[0], H[1])
@@ -741,7 +742,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
             _drift_clumps(C, dt, half, qtmp)
             _place_members(C, body, pos, vel_est, omg_est, half, True)
         if n_walls > 0:
-            _move_walls(W, dt, wall_shift)
+            _move_walls(W, dt, shift)
         for i in range(n):
             free = body[i] == FREE
             inv_m = 1.0 / mass[i]
@@ -750,14 +751,12 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
                     vel_est[i, k] = vel[i, k] + half * force[i, k] * inv_m
                     omg_est[i, k] = omg[i, k] + half * torque[i, k] * inv_inertia[i]
                     force[i, k] = mass[i] * gravity[k]
-                else:
-                    vel_est[i, k] = 0.0 if body[i] == REMOVED else vel_est[i, k]
+                else:  # members (their estimate came from the clump) and removed spheres
                     force[i, k] = 0.0
                 torque[i, k] = 0.0
-        if _lists_stale(pos, body, wall_ref, wall_shift, wall_skin):
-            build_neighbours(pos, rad, body, wall_skin, grid, grid[4], flags)
-            build_wall_candidates(pos, rad, body, W, wall_skin, wall_cand, wall_ref, wall_shift,
-                                  flags)
+        if _lists_stale(pos, body, ref_pos, shift, skin):
+            build_neighbours(pos, rad, body, skin, grid, grid[4], flags)
+            build_wall_candidates(pos, rad, body, W, skin, wall_cand, ref_pos, shift, flags)
         odd = s % 2 == 1
         if flags[0] == OK:
             if parallel:

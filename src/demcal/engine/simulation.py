@@ -177,9 +177,10 @@ class Simulation:
              np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST))),
             np.full((n, max_candidates), -1, np.int64),  # candidate elements
             np.zeros((max_candidates, 6)),  # per-particle scratch
-            np.full((n, 3), np.inf),  # positions at the last candidate build: stale at once
+            # when to rebuild the neighbour and wall lists (shared by both):
+            np.full((n, 3), np.inf),  # positions at the last build (inf: stale at once)
             np.zeros(kind.size),  # wall travel since that build
-            self._skin * r_max,  # skin
+            self._skin * r_max,  # the skin [m]
             np.zeros((g, 3)),  # force on each wall at the last step
             np.zeros((g, 3)),  # its time integral
         )
