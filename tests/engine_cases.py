@@ -27,9 +27,9 @@ def floor():
     return Plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), "acrylic")
 
 
-def wall_impact(e, speed=2.2, dt=2e-6, steps=400):
-    """One sphere hitting the floor head-on without gravity; returns (sim, v_in)."""
-    state = ParticleState.spheres([[0, 0, RADIUS + 1e-5]], RADIUS, SOY.density,
+def wall_impact(e, speed=2.2, dt=2e-6, gap=1e-5):
+    """One sphere ``gap`` above the floor, hitting it head-on without gravity."""
+    state = ParticleState.spheres([[0, 0, RADIUS + gap]], RADIUS, SOY.density,
                                   velocity=[[0, 0, -speed]])
     sim = Simulation(model(e), state, [floor()], gravity=(0, 0, 0), dt=dt)
     return sim

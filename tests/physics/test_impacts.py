@@ -72,9 +72,16 @@ def test_elastic_pair_impact_lasts_the_hertz_time():
 
 
 def test_default_step_restitution_error_is_bounded():
-    """At 20 % Rayleigh (~13 steps per impact) the error is reported in docs/validation.md."""
-    sim = wall_impact(0.5, dt=None)
-    v_out, steps = _first_contact(sim, _wall_probe)
-    assert 10 <= steps <= 16
-    assert abs(v_out / 2.2 - 0.5) / 0.5 < 0.05
-    assert math.isfinite(v_out)
+    """At 20 % Rayleigh (~13 steps per impact) the error depends on where in a step the
+    contact starts: over eight onset phases at e = 0.5, each within 5 % and their mean within
+    3 % (measured -4.25 ... +0.52 %, mean -2.21 %; benchmarks/restitution_step.py gives the
+    table of docs/validation.md)."""
+    dt = wall_impact(0.5, dt=None).dt
+    errors = []
+    for phase in np.arange(8) / 8:
+        sim = wall_impact(0.5, dt=None, gap=1e-5 + phase * 2.2 * dt)
+        v_out, steps = _first_contact(sim, _wall_probe)
+        assert 10 <= steps <= 16 and math.isfinite(v_out)
+        errors.append(v_out / 2.2 / 0.5 - 1)
+    assert max(abs(x) for x in errors) < 0.05
+    assert abs(np.mean(errors)) < 0.03

@@ -18,10 +18,13 @@ def _forces(sim, brute):
     """Contact forces with the simulation's cell grid, or (brute) with a grid of one cell,
     where every pair is a candidate."""
     s, t = sim.state, sim.tables
-    n, k = s.n, sim._hist[0].shape[1]
+    n = s.n
+    k = n if brute else sim._pairs[0][0].shape[1]
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-    hist = (np.full((n, k), -1, np.int64), np.zeros((n, k, kernels.HIST)),
-            np.full((n, k), -1, np.int64), np.zeros((n, k, kernels.HIST)))
+    book = (np.full((n, k), -1, np.int64), np.zeros((n, k, kernels.HIST)),
+            np.zeros((n, k), np.bool_))
+    scratch = (np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros((k, kernels.HIST)))
+    buffers = tuple(np.zeros_like(a) for a in sim._pairs[1])
     flags = np.zeros(3, np.int64)
     spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass, s.material_type,
                s.body)
@@ -29,14 +32,13 @@ def _forces(sim, brute):
             t.rolling_damping)
     grid = sim._grid
     if brute:  # one cell holding everything: every pair is a candidate
-        grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7),
-                np.full((n, n), -1, np.int64))
-    kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid, grid[4], flags)
-    buf = np.zeros((kernels.FORCE_CHUNKS, n, 6))
-    kernels.particle_forces(spheres, pair, hist, sim.dt, grid[4], force, torque, 0.5, flags, buf)
+        grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
+    kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid, book, scratch,
+                             flags)
+    kernels.particle_forces(spheres, pair, book, sim.dt, force, torque, 0.5, flags, buffers)
     assert flags[0] == kernels.OK
-    partners = hist[2]
-    pairs = {(i, j) for i in range(n) for j in partners[i] if j >= 0}
+    partners, _, touch = book
+    pairs = {(i, int(partners[i, q])) for i, q in zip(*np.nonzero(touch), strict=True)}
     return force, torque, pairs
 
 
@@ -149,7 +151,6 @@ def test_bad_wall_clump_and_run_input_meets_clear_errors():
 
 
 @pytest.mark.parametrize(("limit", "message"), [
-    ({"max_contacts": 1}, "more contacts than max_contacts = 1"),
     ({"max_neighbours": 2}, "more neighbours within the skin than max_neighbours = 2"),
 ])
 def test_crowded_particles_overflow_with_a_clear_error(limit, message):

@@ -8,10 +8,13 @@ Flat arrays only, bundled in tuples so signatures stay short:
 - pair tables ``T = (e_star, g_star, beta, mu_s, mu_r, rolling, eta_r)``: (n_types, n_types)
   arrays so one compilation serves every parameter set, the rolling law's id and the epsd
   dashpot ratio.
-- contact history ``H = (old_partner, old_hist, new_partner, new_hist)``: per sphere,
-  ``max_contacts`` slots of a partner index and ``HIST`` numbers: the tangential
-  displacement (0:3), the rolling-spring torque of ``epsd`` (3:6) and the last contact force
-  on the sphere (6:9, for observers).
+- the pair book ``P = (nbr, hist, touch)``: per sphere, the Verlet list of partners j > i
+  (-1 ends a row), and per slot the pair's ``HIST`` history numbers and whether it touches
+  now. History lives in the list slot, so a step neither searches nor copies it; a list
+  rebuild carries the touching pairs over. ``HIST`` = the tangential displacement (0:3),
+  the rolling-spring torque of ``epsd`` (3:6) and the last contact force on the sphere
+  (6:9, for observers). Wall contacts keep ``(old_partner, old_hist, new_partner,
+  new_hist)`` per sphere, alternating each step.
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
@@ -49,7 +52,6 @@ REMOVED = -2  # left the simulation's bounds: no longer moved or touched
 
 # Error flags (flags[0] = code, flags[1] = particle, flags[2] = step).
 OK = 0
-HISTORY_OVERFLOW = 1
 NOT_FINITE = 2
 TOO_FAST = 3
 DEEP_OVERLAP = 4
@@ -86,20 +88,21 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
     # tangential relative velocity
     tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
     # keep the history in the current tangent plane, at constant length
-    old = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-    if old > 0.0:
+    old2 = x0 * x0 + x1 * x1 + x2 * x2
+    if old2 > 0.0:
         d = x0 * nx + x1 * ny + x2 * nz
         x0, x1, x2 = x0 - d * nx, x1 - d * ny, x2 - d * nz
-        new = math.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
-        if new > 0.0:
-            x0, x1, x2 = x0 * old / new, x1 * old / new, x2 * old / new
+        new2 = x0 * x0 + x1 * x1 + x2 * x2
+        if new2 > 0.0:
+            keep = math.sqrt(old2 / new2)
+            x0, x1, x2 = x0 * keep, x1 * keep, x2 * keep
     x0, x1, x2 = x0 + tx * dt, x1 + ty * dt, x2 + tz * dt
     fx, fy, fz = -s_t * x0, -s_t * x1, -s_t * x2
-    f_el_t = math.sqrt(fx * fx + fy * fy + fz * fz)
+    f_el_t2 = fx * fx + fy * fy + fz * fz
     f_max = mu_s * abs(f_n)
-    if f_el_t > f_max:
+    if f_el_t2 > f_max * f_max:
         # sliding: the spring stretches no further than the Coulomb limit
-        ratio = f_max / f_el_t
+        ratio = f_max / math.sqrt(f_el_t2)
         x0, x1, x2 = x0 * ratio, x1 * ratio, x2 * ratio
         fx, fy, fz = fx * ratio, fy * ratio, fz * ratio
     else:
@@ -209,149 +212,202 @@ def _cell_coords(x, y, z, frame):
 
 
 @njit
-def build_neighbours(pos, rad, body, skin, grid, nlist, flags):
+def build_neighbours(pos, rad, body, skin, grid, P, scratch, flags):
     """Verlet list: per sphere i, the spheres j > i of other bodies whose surfaces are
     within ``skin``, found through the cell list ``grid = (cell_size, cell_start,
-    cell_next, frame)``. Valid while no sphere moves more than skin / 2; a grid of one
-    cell larger than the system makes it the all-pairs oracle of the tests."""
+    cell_next, frame)`` and written into the pair book ``P = (nbr, hist, touch)``; pairs in
+    contact keep their history in their new slots. Valid while no sphere moves more than
+    skin / 2; a grid of one cell larger than the system makes it the all-pairs oracle of the
+    tests. ``scratch = (row, old_j, old_h)`` holds one row while it is renewed."""
+    nbr = P[0]
     build_cells(pos, body, grid[0] + skin, grid[1], grid[2], grid[3])
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
-    nlist[:, :] = -1
+    row = scratch[0]
     for i in range(pos.shape[0]):
-        if body[i] == REMOVED:
-            continue
         count = 0
-        ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], frame)
-        for cx in range(max(ci[0] - 1, 0), min(ci[0] + 2, d0)):
-            for cy in range(max(ci[1] - 1, 0), min(ci[1] + 2, d1)):
-                for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
-                    j = cell_start[(cx * d1 + cy) * d2 + cz]
-                    while j >= 0:
-                        dx = pos[j, 0] - pos[i, 0]
-                        dy = pos[j, 1] - pos[i, 1]
-                        dz = pos[j, 2] - pos[i, 2]
-                        reach = rad[i] + rad[j] + skin
-                        if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
-                                and (body[i] < 0 or body[i] != body[j])):
-                            if count >= nlist.shape[1]:
-                                flags[0], flags[1] = NEIGHBOUR_OVERFLOW, i
-                                return
-                            nlist[i, count] = j
-                            count += 1
-                        j = cell_next[j]
+        if body[i] != REMOVED:
+            ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], frame)
+            for cx in range(max(ci[0] - 1, 0), min(ci[0] + 2, d0)):
+                for cy in range(max(ci[1] - 1, 0), min(ci[1] + 2, d1)):
+                    for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
+                        j = cell_start[(cx * d1 + cy) * d2 + cz]
+                        while j >= 0:
+                            dx = pos[j, 0] - pos[i, 0]
+                            dy = pos[j, 1] - pos[i, 1]
+                            dz = pos[j, 2] - pos[i, 2]
+                            reach = rad[i] + rad[j] + skin
+                            if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
+                                    and (body[i] < 0 or body[i] != body[j])):
+                                if count >= nbr.shape[1]:
+                                    flags[0], flags[1] = NEIGHBOUR_OVERFLOW, i
+                                    return
+                                row[count] = j
+                                count += 1
+                            j = cell_next[j]
+        _renew_row(P, scratch, i, count)
 
 
 @njit(inline="always")
-def _pair_chunk(c, chunks, S, T, H, dt, nlist, max_overlap, flags, mine):
-    """The contacts of chunk c of the spheres i (and their partners j > i), added into
-    ``mine`` (N, 6): force (0:3) and torque (3:6). Arrays are only indexed here."""
+def _renew_row(P, scratch, i, count):
+    """Row i of the pair book becomes the partners ``scratch[0][:count]``; the histories of
+    the pairs in contact (a pair in contact is always in the new list) move to their slots."""
+    nbr, hist, touch = P
+    row, old_j, old_h = scratch
+    m = 0
+    for p in range(nbr.shape[1]):
+        if nbr[i, p] < 0:
+            break
+        if touch[i, p]:
+            old_j[m] = nbr[i, p]
+            for k in range(HIST):
+                old_h[m, k] = hist[i, p, k]
+            m += 1
+        nbr[i, p] = -1
+        touch[i, p] = False
+    for q in range(count):
+        j = row[q]
+        nbr[i, q] = j
+        for a in range(m):
+            if old_j[a] == j:
+                touch[i, q] = True
+                for k in range(HIST):
+                    hist[i, q, k] = old_h[a, k]
+                break
+
+
+@njit(inline="always")
+def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
+    """The contacts of chunk c of the spheres i with their partners j > i in the pair book
+    ``P``, added into ``fo`` (force) and ``to`` (torque); ``top[c]`` receives the highest
+    sphere index written. Arrays are only indexed here; sphere i's values are held in locals (the
+    compiler must assume any store may change any array, and reload)."""
     pos, vel, omg, rad, mass, mtype, _body = S
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
-    old_partner, old_hist, new_partner, new_hist = H
-    max_c = new_partner.shape[1]
+    nbr, hist, touch = P
     n = pos.shape[0]
-    for i in range(c * n // chunks, (c + 1) * n // chunks):
-        count = 0
-        for q in range(nlist.shape[1]):
-            j = nlist[i, q]
-            if j < 0 or flags[0] != OK:
+    start = c * n // chunks
+    high = start
+    for i in range(start, (c + 1) * n // chunks):
+        if nbr[i, 0] < 0:
+            continue
+        if flags[0] != OK:
+            break
+        xi, yi, zi, ri, mi, ti = pos[i, 0], pos[i, 1], pos[i, 2], rad[i], mass[i], mtype[i]
+        ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
+        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
+        f0 = f1 = f2 = t0 = t1 = t2 = 0.0
+        for q in range(nbr.shape[1]):
+            j = nbr[i, q]
+            if j < 0:
                 break
-            dx = pos[j, 0] - pos[i, 0]
-            dy = pos[j, 1] - pos[i, 1]
-            dz = pos[j, 2] - pos[i, 2]
-            rsum = rad[i] + rad[j]
+            dx, dy, dz = pos[j, 0] - xi, pos[j, 1] - yi, pos[j, 2] - zi
+            rsum = ri + rad[j]
             dist2 = dx * dx + dy * dy + dz * dz
             if dist2 >= rsum * rsum:
+                if touch[i, q]:
+                    touch[i, q] = False
                 continue
-            if count >= max_c:
-                flags[0], flags[1] = HISTORY_OVERFLOW, i
-                break
             dist = math.sqrt(dist2)
-            nx, ny, nz = dx / dist, dy / dist, dz / dist
+            inv = 1.0 / dist
+            nx, ny, nz = dx * inv, dy * inv, dz * inv
             delta = rsum - dist
-            if delta > max_overlap * min(rad[i], rad[j]):
+            if delta > max_overlap * min(ri, rad[j]):
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 break
-            r_ci = rad[i] - 0.5 * delta
+            r_ci = ri - 0.5 * delta
             r_cj = rad[j] - 0.5 * delta
             # velocity of i relative to j at the contact point
-            a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
+            a0, a1, a2 = _cross(oxi, oyi, ozi, nx, ny, nz)
             b0, b1, b2 = _cross(omg[j, 0], omg[j, 1], omg[j, 2], nx, ny, nz)
-            vx = vel[i, 0] - vel[j, 0] + r_ci * a0 + r_cj * b0
-            vy = vel[i, 1] - vel[j, 1] + r_ci * a1 + r_cj * b1
-            vz = vel[i, 2] - vel[j, 2] + r_ci * a2 + r_cj * b2
-            old = _find_slot(old_partner, i, j)
-            h = _history(old_hist, i, old)
-            ti, tj = mtype[i], mtype[j]
+            vx = ui - vel[j, 0] + r_ci * a0 + r_cj * b0
+            vy = vi - vel[j, 1] + r_ci * a1 + r_cj * b1
+            vz = wi - vel[j, 2] + r_ci * a2 + r_cj * b2
+            h = _history(hist, i, q if touch[i, q] else -1)
+            tj = mtype[j]
             # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
-            ai, aj = mass[i] * rad[i] ** 2, mass[j] * rad[j] ** 2
+            ai, aj = mi * ri ** 2, mass[j] * rad[j] ** 2
             out = contact(
-                delta, nx, ny, nz, vx, vy, vz, omg[i, 0], omg[i, 1], omg[i, 2],
-                omg[j, 0], omg[j, 1], omg[j, 2], r_ci, r_cj,
-                rad[i] * rad[j] / rsum, mass[i] * mass[j] / (mass[i] + mass[j]),
+                delta, nx, ny, nz, vx, vy, vz, oxi, oyi, ozi, omg[j, 0], omg[j, 1], omg[j, 2],
+                r_ci, r_cj, ri * rad[j] / rsum, mi * mass[j] / (mi + mass[j]),
                 1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
                 beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
                 h[0], h[1], h[2], h[3], h[4], h[5])
-            new_partner[i, count] = j
-            _keep(new_hist, i, count, out)
+            touch[i, q] = True
+            _keep(hist, i, q, out)
             c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
-            for k in range(3):
-                mine[i, k] += out[k]
-                mine[j, k] -= out[k]
-            mine[i, 3] += r_ci * c0 + out[3]
-            mine[i, 4] += r_ci * c1 + out[4]
-            mine[i, 5] += r_ci * c2 + out[5]
-            mine[j, 3] += r_cj * c0 + out[6]
-            mine[j, 4] += r_cj * c1 + out[7]
-            mine[j, 5] += r_cj * c2 + out[8]
-            count += 1
+            f0, f1, f2 = f0 + out[0], f1 + out[1], f2 + out[2]
+            t0, t1, t2 = t0 + r_ci * c0 + out[3], t1 + r_ci * c1 + out[4], t2 + r_ci * c2 + out[5]
+            fo[j, 0] -= out[0]
+            fo[j, 1] -= out[1]
+            fo[j, 2] -= out[2]
+            to[j, 0] += r_cj * c0 + out[6]
+            to[j, 1] += r_cj * c1 + out[7]
+            to[j, 2] += r_cj * c2 + out[8]
+            high = max(high, j)
+        fo[i, 0] += f0
+        fo[i, 1] += f1
+        fo[i, 2] += f2
+        to[i, 0] += t0
+        to[i, 1] += t1
+        to[i, 2] += t2
+    top[c] = high  # once: the chunks' entries share a cache line
 
 
 @njit
-def particle_forces(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
-    """Add particle-particle contact forces and torques; roll the history to H's new half.
+def particle_forces(S, T, P, dt, force, torque, max_overlap, flags, B):
+    """Add particle-particle contact forces and torques, updating the pair book ``P``.
 
-    ``nlist`` from ``build_neighbours``. The spheres are cut into ``buf.shape[0]`` fixed
-    chunks (run in parallel by ``particle_forces_parallel``); each chunk adds the forces on
-    its i and their partners j into its own slice of ``buf`` (chunks, N, 6; zero on entry,
-    left zero), summed in chunk order into ``force`` and ``torque`` at the end. The bits
+    The spheres are cut into ``FORCE_CHUNKS`` fixed chunks (run in parallel by
+    ``particle_forces_parallel``): chunk 0 adds into ``force`` and ``torque``, chunk c > 0
+    into its own buffers ``B = (bf, bt, top)`` (c - 1; zero on entry, left zero), added in
+    chunk order over the spheres it wrote (``top[c]``: the highest) at the end. The bits
     depend on the chunk count only: serial and parallel, any threads, give the same result.
     """
-    H[2][:, :] = -1
-    for c in range(buf.shape[0]):
-        _pair_chunk(c, buf.shape[0], S, T, H, dt, nlist, max_overlap, flags, buf[c])
+    bf, bt, top = B
+    for c in range(FORCE_CHUNKS):
+        fo = force if c == 0 else bf[c - 1]
+        to = torque if c == 0 else bt[c - 1]
+        _pair_chunk(c, FORCE_CHUNKS, S, T, P, dt, max_overlap, flags, fo, to, top)
     for i in range(force.shape[0]):
-        _sum_chunks(force, torque, buf, i)
+        _sum_chunks(force, torque, B, i)
 
 
 @njit(parallel=True)
-def particle_forces_parallel(S, T, H, dt, nlist, force, torque, max_overlap, flags, buf):
-    """``particle_forces`` with the chunks on parallel threads."""
-    H[2][:, :] = -1
-    chunks = buf.shape[0]
-    for c in numba.prange(chunks):
-        _pair_chunk(c, chunks, S, T, H, dt, nlist, max_overlap, flags, buf[c])
+def particle_forces_parallel(S, T, P, dt, force, torque, max_overlap, flags, B):
+    """``particle_forces`` with the chunks on parallel threads. One call site of the inlined
+    chunk: with two (an if/else on c) numba 0.68 lost the writes to ``top``."""
+    bf, bt, top = B
+    for c in numba.prange(FORCE_CHUNKS):
+        fo = force if c == 0 else bf[c - 1]
+        to = torque if c == 0 else bt[c - 1]
+        _pair_chunk(c, FORCE_CHUNKS, S, T, P, dt, max_overlap, flags, fo, to, top)
     for i in numba.prange(force.shape[0]):
-        _sum_chunks(force, torque, buf, i)
+        _sum_chunks(force, torque, B, i)
 
 
 @njit(inline="always")
-def _sum_chunks(force, torque, buf, i):
-    """Add sphere i's shares of the chunks in chunk order, leaving them zero."""
-    for t in range(buf.shape[0]):
-        for k in range(3):
-            force[i, k] += buf[t, i, k]
-            torque[i, k] += buf[t, i, 3 + k]
-            buf[t, i, k] = 0.0
-            buf[t, i, 3 + k] = 0.0
+def _sum_chunks(force, torque, B, i):
+    """Add sphere i's shares of chunks 1.. in chunk order, leaving them zero."""
+    bf, bt, top = B
+    n = force.shape[0]
+    for c in range(1, FORCE_CHUNKS):
+        if c * n // FORCE_CHUNKS <= i <= top[c]:
+            for k in range(3):
+                force[i, k] += bf[c - 1, i, k]
+                torque[i, k] += bt[c - 1, i, k]
+                bf[c - 1, i, k] = 0.0
+                bt[c - 1, i, k] = 0.0
 
 
 @njit(inline="always")
 def _find_slot(partners, i, j):
+    """The slot of partner j in row i (filled from the front), or -1."""
     for k in range(partners.shape[1]):
         if partners[i, k] == j:
             return k
+        if partners[i, k] < 0:
+            break
     return -1
 
 
@@ -471,32 +527,42 @@ def _wall_gap(kind, g, w, px, py, pz):
 
 
 @njit
-def build_wall_candidates(pos, rad, body, W, skin, cand, ref_pos, wall_shift, flags):
+def build_wall_candidates(pos, rad, body, W, skin, cand, near, H, ref_pos, wall_shift, flags):
     """Per sphere, the wall elements within its radius plus ``skin``: a Verlet list that stays
-    valid while particles and walls together move less than ``skin / 2``. Records the
-    positions of this build in ``ref_pos`` (for the neighbour list too)."""
+    valid while particles and walls together move less than ``skin / 2``; ``near`` lists the
+    spheres with any (-1 ends it), the only ones ``wall_forces`` visits, and the others'
+    wall histories ``H`` are cleared. Records the positions of this build in ``ref_pos``
+    (for the neighbour list too)."""
     kind, geom = W[0], W[1]
     cand[:, :] = -1
+    near[:] = -1
+    m = 0
     for i in range(pos.shape[0]):
-        if body[i] == REMOVED:
-            continue
         count = 0
-        for w in range(kind.shape[0]):
-            h = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])[0]
-            if h < rad[i] + skin:
-                if count >= cand.shape[1]:
-                    flags[0], flags[1] = WALL_OVERFLOW, i
-                    return
-                cand[i, count] = w
-                count += 1
-        for k in range(3):
-            ref_pos[i, k] = pos[i, k]
+        if body[i] != REMOVED:
+            for w in range(kind.shape[0]):
+                h = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])[0]
+                if h < rad[i] + skin:
+                    if count >= cand.shape[1]:
+                        flags[0], flags[1] = WALL_OVERFLOW, i
+                        return
+                    cand[i, count] = w
+                    count += 1
+            for k in range(3):
+                ref_pos[i, k] = pos[i, k]
+        if count > 0:
+            near[m] = i
+            m += 1
+        else:
+            H[0][i, :] = -1
+            H[2][i, :] = -1
     wall_shift[:] = 0.0
 
 
 @njit
-def wall_forces(S, T, W, H, dt, cand, scratch, force, torque, wall_load, max_overlap, flags):
-    """Add the forces of the wall elements in each sphere's candidate list.
+def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, max_overlap,
+                flags):
+    """Add the forces of the wall elements in the candidate lists of the spheres ``near``.
 
     A mesh is one ``group``: a sphere touching a face of it ignores its edge and vertex
     contacts there (they are the same contact seen from the neighbouring triangle), and
@@ -506,8 +572,14 @@ def wall_forces(S, T, W, H, dt, cand, scratch, force, torque, wall_load, max_ove
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
     kind, geom, wvel, wtype, group = W
     old_partner, old_hist, new_partner, new_hist = H
-    new_partner[:, :] = -1
-    for i in range(pos.shape[0]):
+    for a in range(near.shape[0]):
+        i = near[a]
+        if i < 0:
+            break
+        for k in range(new_partner.shape[1]):  # clear the row (filled from the front)
+            if new_partner[i, k] < 0:
+                break
+            new_partner[i, k] = -1
         m = 0
         for k in range(cand.shape[1]):
             w = cand[i, k]
@@ -693,8 +765,8 @@ def _gather_clumps(C, body, pos, force, torque, gravity):
 # ---------------------------------------------------------------- the step loop
 
 @njit
-def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H, force, torque,
-              est, bounds, max_speed, max_overlap, flags, parallel):
+def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pairs, force,
+              torque, est, bounds, max_speed, max_overlap, flags, parallel):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made.
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
@@ -702,21 +774,23 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
     -> half kick. Contact forces see the velocities at the new positions' time, estimated
     as v(t+dt/2) + a(t) dt/2 (``est`` = (vel_est, omg_est)): damping and tangential springs
     then act on the velocity of the same instant as the overlap, not half a step earlier,
-    which is what keeps the restitution right at coarse steps. The particle history
-    alternates between H's two buffers and the wall history between ``wall_hist``'s
-    (swapped by the caller when the step count is odd). ``WL = (hist, cand, scratch, ref,
-    shift, skin, load, impulse)``: wall history and candidate lists; the positions, wall
-    travel and skin that decide when the neighbour and wall lists are rebuilt; the force on
-    each wall group at the last step (``load``) and its sum times dt (``impulse``).
+    which is what keeps the restitution right at coarse steps. ``pairs = (P, B, scratch)``:
+    the pair book (neighbour list with each pair's history), the chunk buffers of
+    ``particle_forces`` and the row scratch of ``build_neighbours``. The wall history
+    alternates between ``wall_hist``'s two buffers (swapped by the caller when the step
+    count is odd). ``WL = (hist, cand, scratch, ref, shift, skin, load, impulse, near)``:
+    wall history and candidate lists; the positions, wall travel and skin that decide when the
+    neighbour and wall lists are rebuilt; the force on each wall group at the last step
+    (``load``), its sum times dt (``impulse``) and the spheres near walls.
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius.
     """
     pos, vel, omg, rad, mass, mtype, body = S
-    wall_hist, wall_cand, wall_scratch, ref_pos, shift, skin, load, impulse = WL
+    wall_hist, wall_cand, wall_scratch, ref_pos, shift, skin, load, impulse, near = WL
+    P, B, row_scratch = pairs
     vel_est, omg_est = est
     S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
-    H_swap = (H[2], H[3], H[0], H[1])
     WH_swap = (wall_hist[2], wall_hist[3], wall_hist[0], wall_hist[1])
     n = pos.shape[0]
     n_walls = W[0].shape[0]
@@ -724,50 +798,57 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
     qtmp = np.zeros(4)
     half = 0.5 * dt
     for s in range(n_steps):
+        # free spheres: half kick, drift, leave the bounds?, velocity estimate; all: forces
+        # start from gravity (free) or zero (clump members, which get theirs from the clump)
+        moved2 = 0.0
         for i in range(n):
-            if body[i] != FREE:
-                continue
-            inv_m = 1.0 / mass[i]
-            for k in range(3):
-                vel[i, k] += half * force[i, k] * inv_m
-                omg[i, k] += half * torque[i, k] * inv_inertia[i]
-                pos[i, k] += dt * vel[i, k]
-            for k in range(3):
-                if pos[i, k] < bounds[0, k] or pos[i, k] > bounds[1, k]:
-                    body[i] = REMOVED
-                    vel[i, :] = 0.0
-                    omg[i, :] = 0.0
-                    break
-        if has_clumps:
-            _drift_clumps(C, dt, half, qtmp)
-            _place_members(C, body, pos, vel_est, omg_est, half, True)
-        if n_walls > 0:
-            _move_walls(W, dt, shift)
-        for i in range(n):
-            free = body[i] == FREE
-            inv_m = 1.0 / mass[i]
-            for k in range(3):
-                if free:
+            if body[i] == FREE:
+                inv_m = 1.0 / mass[i]
+                for k in range(3):
+                    vel[i, k] += half * force[i, k] * inv_m
+                    omg[i, k] += half * torque[i, k] * inv_inertia[i]
+                    pos[i, k] += dt * vel[i, k]
                     vel_est[i, k] = vel[i, k] + half * force[i, k] * inv_m
                     omg_est[i, k] = omg[i, k] + half * torque[i, k] * inv_inertia[i]
                     force[i, k] = mass[i] * gravity[k]
-                else:  # members (their estimate came from the clump) and removed spheres
+                    torque[i, k] = 0.0
+                for k in range(3):
+                    if pos[i, k] < bounds[0, k] or pos[i, k] > bounds[1, k]:
+                        body[i] = REMOVED
+                        vel[i, :] = 0.0
+                        omg[i, :] = 0.0
+                        force[i, :] = 0.0
+                        break
+                moved2 = max(moved2, (pos[i, 0] - ref_pos[i, 0]) ** 2
+                             + (pos[i, 1] - ref_pos[i, 1]) ** 2
+                             + (pos[i, 2] - ref_pos[i, 2]) ** 2)
+            else:
+                for k in range(3):
                     force[i, k] = 0.0
-                torque[i, k] = 0.0
-        if _lists_stale(pos, body, ref_pos, shift, skin):
-            build_neighbours(pos, rad, body, skin, grid, grid[4], flags)
-            build_wall_candidates(pos, rad, body, W, skin, wall_cand, ref_pos, shift, flags)
+                    torque[i, k] = 0.0
+        if has_clumps:
+            _drift_clumps(C, dt, half, qtmp)
+            _place_members(C, body, pos, vel_est, omg_est, half, True)
+            for i in range(n):
+                if body[i] >= 0:
+                    moved2 = max(moved2, (pos[i, 0] - ref_pos[i, 0]) ** 2
+                                 + (pos[i, 1] - ref_pos[i, 1]) ** 2
+                                 + (pos[i, 2] - ref_pos[i, 2]) ** 2)
+        if n_walls > 0:
+            _move_walls(W, dt, shift)
+        if _lists_stale(moved2, shift, skin):
+            build_neighbours(pos, rad, body, skin, grid, P, row_scratch, flags)
+            build_wall_candidates(pos, rad, body, W, skin, wall_cand, near, wall_hist, ref_pos,
+                                  shift, flags)
         odd = s % 2 == 1
         if flags[0] == OK:
             if parallel:
-                particle_forces_parallel(S_est, T, H_swap if odd else H, dt, grid[4], force,
-                                         torque, max_overlap, flags, grid[5])
+                particle_forces_parallel(S_est, T, P, dt, force, torque, max_overlap, flags, B)
             else:
-                particle_forces(S_est, T, H_swap if odd else H, dt, grid[4], force, torque,
-                                max_overlap, flags, grid[5])
+                particle_forces(S_est, T, P, dt, force, torque, max_overlap, flags, B)
         if n_walls > 0 and flags[0] == OK:
             load[:, :] = 0.0
-            wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand,
+            wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand, near,
                         wall_scratch, force, torque, load, max_overlap, flags)
             for g in range(load.shape[0]):
                 for k in range(3):
@@ -802,16 +883,11 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, H,
 
 
 @njit(inline="always")
-def _lists_stale(pos, body, ref_pos, wall_shift, skin):
-    """Whether the neighbour and wall lists may be stale: some sphere and some wall (or
-    two spheres: the wall travel is then 0) together moved half the skin."""
+def _lists_stale(moved2, wall_shift, skin):
+    """Whether the neighbour and wall lists may be stale: some sphere (the largest squared
+    displacement ``moved2`` since the last build) and some wall (or two spheres: the wall
+    travel is then 0) together moved half the skin."""
     moved = 0.0
     for w in range(wall_shift.shape[0]):
         moved = max(moved, wall_shift[w])
-    d2 = 0.0
-    for i in range(pos.shape[0]):
-        if body[i] == REMOVED:
-            continue
-        d2 = max(d2, (pos[i, 0] - ref_pos[i, 0]) ** 2 + (pos[i, 1] - ref_pos[i, 1]) ** 2
-                 + (pos[i, 2] - ref_pos[i, 2]) ** 2)
-    return math.sqrt(d2) + moved > 0.5 * skin
+    return math.sqrt(moved2) + moved > 0.5 * skin

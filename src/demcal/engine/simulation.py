@@ -63,10 +63,10 @@ class Simulation:
         copies of their elements, not the objects).
     gravity : acceleration [m/s^2], a vector or a function of time returning one.
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
-    max_contacts : contact-history slots per particle (partners j > i).
     max_wall_contacts : contact-history slots per particle for wall elements.
     max_wall_candidates : wall elements a particle may have within its radius plus the skin.
-    max_neighbours : Verlet-list slots per particle (partners j > i within the skin).
+    max_neighbours : Verlet-list slots per particle (partners j > i within the skin); each
+        slot keeps its pair's contact history.
     skin : the Verlet skin as a fraction of the largest radius; the neighbour and wall lists
         are rebuilt when particles and walls together moved half of it.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
@@ -79,7 +79,7 @@ class Simulation:
 
     def __init__(self, model: HertzMindlin, state: ParticleState, walls: list[Wall] = (),
                  gravity=(0.0, 0.0, -9.81), dt: float | None = None,
-                 max_contacts: int = 16, max_speed: float = 100.0, max_overlap: float = 0.1,
+                 max_speed: float = 100.0, max_overlap: float = 0.1,
                  max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY,
                  bounds=None, max_neighbours: int = 24, skin: float = 0.3,
                  max_wall_contacts: int = 8, threads: int | None = None):
@@ -116,10 +116,6 @@ class Simulation:
                 f"dt = {self.dt:.3g} s exceeds the Rayleigh time {self.rayleigh_dt:.3g} s of the "
                 f"smallest, softest particle; use dt <= {0.2 * self.rayleigh_dt:.3g} s (20 %)")
         n = state.n
-        self._hist = (np.full((n, max_contacts), -1, dtype=np.int64),
-                      np.zeros((n, max_contacts, kernels.HIST)),
-                      np.full((n, max_contacts), -1, dtype=np.int64),
-                      np.zeros((n, max_contacts, kernels.HIST)))
         self._force = state.mass[:, None] * self.gravity[None, :] * state.free[:, None]
         self._torque = np.zeros((n, 3))
         self._est = (np.zeros((n, 3)), np.zeros((n, 3)))
@@ -183,6 +179,7 @@ class Simulation:
             self._skin * r_max,  # the skin [m]
             np.zeros((g, 3)),  # force on each wall at the last step
             np.zeros((g, 3)),  # its time integral
+            np.full(n, -1, np.int64),  # the spheres with wall candidates
         )
 
     @staticmethod
@@ -214,10 +211,21 @@ class Simulation:
         most 8 per particle (a sparse spread gets larger cells), and the Verlet list."""
         n = self.state.n
         r_max = float(self.state.radius.max()) if n else 1.0
+        if max_neighbours < 1:
+            raise ConfigError(f"max_neighbours = {max_neighbours}: must be >= 1")
         self._grid = (2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
-                      np.full(n, -1, dtype=np.int64), np.zeros(7),
-                      np.full((n, max_neighbours), -1, dtype=np.int64),
-                      np.zeros((kernels.FORCE_CHUNKS, n, 6)))  # per-chunk forces
+                      np.full(n, -1, dtype=np.int64), np.zeros(7))
+        k, extra = max_neighbours, kernels.FORCE_CHUNKS - 1
+        self._pairs = (
+            # the pair book: partner j > i, its history, whether it touches i now
+            (np.full((n, k), -1, dtype=np.int64), np.zeros((n, k, kernels.HIST)),
+             np.zeros((n, k), dtype=np.bool_)),
+            # force and torque buffers of the chunks after the first, highest index written
+            (np.zeros((extra, n, 3)), np.zeros((extra, n, 3)),
+             np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)),
+            # one row of the book while it is renewed
+            (np.zeros(k, dtype=np.int64), np.zeros(k, dtype=np.int64),
+             np.zeros((k, kernels.HIST))))
 
     # ------------------------------------------------------------------ running
 
@@ -267,12 +275,11 @@ class Simulation:
                 t.rolling_model, t.rolling_damping)
         done = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
                                  1.0 / s.inertia, clumps, pair, self._walls, self._wall_book,
-                                 self._grid, self._hist, self._force, self._torque, self._est,
+                                 self._grid, self._pairs, self._force, self._torque, self._est,
                                  self._bounds, self.max_speed, self.max_overlap, self._flags,
                                  self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
         if done % 2 == 1:  # the latest histories are in the second buffers
-            h, w = self._hist, self._wall_book[0]
-            self._hist = (h[2], h[3], h[0], h[1])
+            w = self._wall_book[0]
             self._wall_book = ((w[2], w[3], w[0], w[1]), *self._wall_book[1:])
         self.step += done
         if self._flags[0] != kernels.OK:
@@ -283,8 +290,6 @@ class Simulation:
         body = int(self.state.body[i]) if 0 <= i < self.state.n else -1
         who = f"particle {i}" + (f" (of clump {body})" if body >= 0 else "")
         what = {
-            kernels.HISTORY_OVERFLOW: f"{who} has more contacts than max_contacts = "
-                                      f"{self._hist[0].shape[1]}; raise max_contacts",
             kernels.NOT_FINITE: f"{who} reached a non-finite position or velocity; "
                                 f"reduce dt (now {self.dt:.3g} s)",
             kernels.TOO_FAST: f"{who} exceeded max_speed = {self.max_speed} m/s; reduce "
@@ -297,7 +302,7 @@ class Simulation:
                                            f"max_wall_contacts = "
                                            f"{self._wall_book[0][0].shape[1]}; raise it",
             kernels.NEIGHBOUR_OVERFLOW: f"{who} has more neighbours within the skin than "
-                                        f"max_neighbours = {self._grid[4].shape[1]}; raise it",
+                                        f"max_neighbours = {self._pairs[0][0].shape[1]}; raise it",
             kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
                                    f"max_wall_candidates = {self._wall_book[1].shape[1]}; "
                                    "raise it or use a coarser mesh",
@@ -308,22 +313,19 @@ class Simulation:
 
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        return int((self._hist[0] >= 0).sum())
+        return int(self._pairs[0][2].sum())
 
     def particle_contacts(self) -> Contacts:
         """Particle-particle contacts at the latest step, each once (i < j)."""
-        return self._contacts(self._hist)
+        partner, hist, touch = self._pairs[0]
+        i, slot = np.nonzero(touch)
+        return Contacts(i, partner[i, slot], hist[i, slot, 6:9].copy())
 
     def wall_contacts(self) -> Contacts:
         """Particle-wall contacts at the latest step; ``j`` is the wall's index."""
-        c = self._contacts(self._wall_book[0])
-        return Contacts(c.i, self._group[c.j] if c.j.size else c.j, c.force)
-
-    @staticmethod
-    def _contacts(hist) -> Contacts:
-        partner, data = hist[0], hist[1]
+        partner, data = self._wall_book[0][:2]
         i, slot = np.nonzero(partner >= 0)
-        return Contacts(i, partner[i, slot], data[i, slot, 6:9].copy())
+        return Contacts(i, self._group[partner[i, slot]], data[i, slot, 6:9].copy())
 
     def coordination_number(self) -> float:
         """Mean number of particle-particle contacts per sphere."""
@@ -335,8 +337,9 @@ class Simulation:
 
     def memory_bytes(self) -> int:
         """Bytes held in the arrays of the state, histories, walls and neighbour grid."""
-        arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(), *self._hist,
+        arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(),
                   *self._wall_book[0], *self._wall_book[1:], *self._walls, *self._grid,
+                  *self._pairs[0], *self._pairs[1], *self._pairs[2],
                   self._force, self._torque, *self._est]
         return int(sum(a.nbytes for a in arrays if isinstance(a, np.ndarray)))
 
