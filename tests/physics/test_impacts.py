@@ -72,9 +72,9 @@ def test_elastic_pair_impact_lasts_the_hertz_time():
 
 
 def test_default_step_restitution_error_is_bounded():
-    """At 20 % Rayleigh (~13 steps per impact) the error depends on where in a step the
-    contact starts: over eight onset phases at e = 0.5, each within 5 % and their mean within
-    3 % (measured -4.25 ... +0.52 %, mean -2.21 %; benchmarks/restitution_step.py gives the
+    """At 20 % Rayleigh (~13 steps per impact), over eight onset phases at e = 0.5: each
+    within 2.5 % and their mean within 1 % (measured +0.09 ... +1.89 %, mean +0.60 %; a force
+    sampled once per step gave -4.25 ... +0.52 %; benchmarks/restitution_step.py prints the
     table of docs/validation.md)."""
     dt = wall_impact(0.5, dt=None).dt
     errors = []
@@ -83,5 +83,5 @@ def test_default_step_restitution_error_is_bounded():
         v_out, steps = _first_contact(sim, _wall_probe)
         assert 10 <= steps <= 16 and math.isfinite(v_out)
         errors.append(v_out / 2.2 / 0.5 - 1)
-    assert max(abs(x) for x in errors) < 0.05
-    assert abs(np.mean(errors)) < 0.03
+    assert max(abs(x) for x in errors) < 0.025
+    assert abs(np.mean(errors)) < 0.01

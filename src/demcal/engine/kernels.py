@@ -68,23 +68,47 @@ def _cross(a0, a1, a2, b0, b1, b2):
 @njit
 def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r_cj,
             r_eff, m_eff, i_roll, e_star, g_star, beta, mu_s, mu_r, rolling, eta_r, dt,
-            x0, x1, x2, m0, m1, m2):
+            x0, x1, x2, m0, m1, m2, fn_prev):
     """One Hertz-Mindlin contact: force on body i and rolling torques, scalars in and out.
 
     ``n`` points from i to j; ``v`` is the velocity of i relative to j at the contact point,
     ``w`` the spins; ``x`` the tangential displacement history, ``m`` the epsd rolling
-    spring, ``i_roll`` its rolling inertia and ``eta_r`` its dashpot ratio. Returns
+    spring, ``i_roll`` its rolling inertia and ``eta_r`` its dashpot ratio, ``fn_prev`` the
+    contact's normal force at the last step (0 for a new one). ``delta`` may be <= 0 for a
+    pair that touches within the step (docs/physics.md, "Coarse steps"). Returns
     (force on i (3), rolling torque on i (3) and on j (3), new x (3),
     new m (3), f_t (3)); the torque of f_t about i's centre is r_ci n x f_t (the caller adds
     it). Scalars only: an array passed in or out on this per-contact path costs reference
     counting, measured at 20x the arithmetic.
     """
-    sqrt_rd = math.sqrt(r_eff * delta)
-    s_n = 2.0 * e_star * sqrt_rd
-    s_t = 8.0 * g_star * sqrt_rd
     vn = vx * nx + vy * ny + vz * nz  # > 0: approaching
-    f_el = 4.0 / 3.0 * e_star * sqrt_rd * delta
-    f_n = f_el + 2.0 * SQRT_5_6 * beta * math.sqrt(s_n * m_eff) * vn
+    d = max(delta, 0.0)
+    sqrt_rd = math.sqrt(r_eff * d)
+    s_t = 8.0 * g_star * sqrt_rd
+    # The normal force is the mean over the step around now of the overlap moving at vn
+    # (w: half its travel), so its impulse F dt holds where a contact starts or ends inside
+    # the step: f_el = 4/3 E* sqrt(R*) <delta^3/2>, g_n = 2 sqrt(5/6) beta sqrt(2 E* sqrt(R*)
+    # m*) <delta^1/4>. Deep in a contact (w < 1 % of delta) the series of those means.
+    w = 0.5 * abs(vn) * dt
+    if w <= 0.01 * d:
+        u2 = (w / d) ** 2 if d > 0.0 else 0.0
+        f_el = 4.0 / 3.0 * e_star * sqrt_rd * d * (1.0 + u2 * (0.125 + 0.0046875 * u2))
+        g_n = (2.0 * SQRT_5_6 * beta * math.sqrt(2.0 * e_star * sqrt_rd * m_eff)
+               * (1.0 - u2 * (0.03125 + 0.0075195312 * u2)))
+    else:
+        hi, lo = delta + w, max(delta - w, 0.0)
+        sh, sl = math.sqrt(hi), math.sqrt(lo)
+        root_r = math.sqrt(r_eff)
+        f_el = 4.0 / 3.0 * e_star * root_r * (hi * hi * sh - lo * lo * sl) / (5.0 * w)
+        g_n = (2.0 * SQRT_5_6 * beta * math.sqrt(2.0 * e_star * root_r * m_eff)
+               * 2.0 * (hi * math.sqrt(sh) - lo * math.sqrt(sl)) / (5.0 * w))
+    # vn is estimated from the last step's forces; this contact's own change of force since
+    # then changes vn by -(dt/2)(f_n - fn_prev)/m*: solved for f_n (implicit in its damping)
+    k = 0.5 * g_n * dt / m_eff
+    f_n = (f_el + g_n * vn + k * fn_prev) / (1.0 + k)
+    if delta <= 0.0:  # not yet (or no longer) overlapping now: normal impulse only
+        return (-f_n * nx, -f_n * ny, -f_n * nz, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0,
+                0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
     # tangential relative velocity
     tx, ty, tz = vx - vn * nx, vy - vn * ny, vz - vn * nz
     # keep the history in the current tangent plane, at constant length
@@ -304,7 +328,10 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
             dx, dy, dz = pos[j, 0] - xi, pos[j, 1] - yi, pos[j, 2] - zi
             rsum = ri + rad[j]
             dist2 = dx * dx + dy * dy + dz * dz
-            if dist2 >= rsum * rsum:
+            # a bound of the normal speed first: far pairs skip the square root
+            reach = rsum + 0.5 * dt * (abs(ui - vel[j, 0]) + abs(vi - vel[j, 1])
+                                       + abs(wi - vel[j, 2]))
+            if dist2 >= reach * reach:
                 if touch[i, q]:
                     touch[i, q] = False
                 continue
@@ -312,6 +339,12 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
             inv = 1.0 / dist
             nx, ny, nz = dx * inv, dy * inv, dz * inv
             delta = rsum - dist
+            # in reach this step: the overlap, moving at the normal speed, is > 0 within dt/2
+            vn = (ui - vel[j, 0]) * nx + (vi - vel[j, 1]) * ny + (wi - vel[j, 2]) * nz
+            if delta + 0.5 * abs(vn) * dt <= 0.0:
+                if touch[i, q]:
+                    touch[i, q] = False
+                continue
             if delta > max_overlap * min(ri, rad[j]):
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 break
@@ -323,7 +356,7 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
             vx = ui - vel[j, 0] + r_ci * a0 + r_cj * b0
             vy = vi - vel[j, 1] + r_ci * a1 + r_cj * b1
             vz = wi - vel[j, 2] + r_ci * a2 + r_cj * b2
-            h = _history(hist, i, q if touch[i, q] else -1)
+            h = _history(hist, i, q if touch[i, q] else -1, nx, ny, nz)
             tj = mtype[j]
             # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
             ai, aj = mi * ri ** 2, mass[j] * rad[j] ** 2
@@ -332,7 +365,7 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
                 r_ci, r_cj, ri * rad[j] / rsum, mi * mass[j] / (mi + mass[j]),
                 1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
                 beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
-                h[0], h[1], h[2], h[3], h[4], h[5])
+                h[0], h[1], h[2], h[3], h[4], h[5], h[6])
             touch[i, q] = True
             _keep(hist, i, q, out)
             c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
@@ -412,12 +445,14 @@ def _find_slot(partners, i, j):
 
 
 @njit(inline="always")
-def _history(hist, i, slot):
-    """The six history numbers of a contact slot (zeros for a new contact)."""
+def _history(hist, i, slot, nx, ny, nz):
+    """The tangential and rolling springs of a contact slot and its last normal force
+    (the force on i along -n; zeros for a new contact)."""
     if slot < 0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
     return (hist[i, slot, 0], hist[i, slot, 1], hist[i, slot, 2], hist[i, slot, 3],
-            hist[i, slot, 4], hist[i, slot, 5])
+            hist[i, slot, 4], hist[i, slot, 5],
+            -(hist[i, slot, 6] * nx + hist[i, slot, 7] * ny + hist[i, slot, 8] * nz))
 
 
 @njit(inline="always")
@@ -572,8 +607,8 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
     kind, geom, wvel, wtype, group = W
     old_partner, old_hist, new_partner, new_hist = H
-    for a in range(near.shape[0]):
-        i = near[a]
+    for sphere in range(near.shape[0]):
+        i = near[sphere]
         if i < 0:
             break
         for k in range(new_partner.shape[1]):  # clear the row (filled from the front)
@@ -586,7 +621,12 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             if w < 0:
                 break
             h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
-            if h < rad[i]:
+            if h >= rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt:
+                continue
+            nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
+            vn = ((vel[i, 0] - wvel[w, 0]) * nx + (vel[i, 1] - wvel[w, 1]) * ny
+                  + (vel[i, 2] - wvel[w, 2]) * nz)
+            if h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair loop)
                 scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
                 scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
                 m += 1
@@ -603,21 +643,18 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             if delta > max_overlap * rad[i]:
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 return
-            if kind[w] == PLANE:
-                nx, ny, nz = -geom[w, 3], -geom[w, 4], -geom[w, 5]
-            else:
-                nx, ny, nz = ((scratch[a, 1] - pos[i, 0]) / h, (scratch[a, 2] - pos[i, 1]) / h,
-                              (scratch[a, 3] - pos[i, 2]) / h)
+            nx, ny, nz = _wall_normal(kind, geom, w, pos, i, scratch[a, 1], scratch[a, 2],
+                                      scratch[a, 3], h)
             r_ci = rad[i] - delta
             a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
-            h = _history(old_hist, i, _find_slot(old_partner, i, w))
+            h = _history(old_hist, i, _find_slot(old_partner, i, w), nx, ny, nz)
             ti, tw = mtype[i], wtype[w]
             out = contact(delta, nx, ny, nz, vel[i, 0] + r_ci * a0 - wvel[w, 0],
                           vel[i, 1] + r_ci * a1 - wvel[w, 1], vel[i, 2] + r_ci * a2 - wvel[w, 2],
                           omg[i, 0], omg[i, 1], omg[i, 2], 0.0, 0.0, 0.0, r_ci, 0.0, rad[i],
                           mass[i], 1.4 * mass[i] * rad[i] ** 2, e_star[ti, tw], g_star[ti, tw],
                           beta[ti, tw], mu_s[ti, tw], mu_r[ti, tw], rolling, eta_r, dt,
-                          h[0], h[1], h[2], h[3], h[4], h[5])
+                          h[0], h[1], h[2], h[3], h[4], h[5], h[6])
             new_partner[i, count] = w
             _keep(new_hist, i, count, out)
             count += 1
@@ -629,6 +666,22 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             for k in range(3):
                 force[i, k] += out[k]
                 wall_load[gr, k] -= out[k]
+
+
+@njit(inline="always")
+def _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h):
+    """Unit normal from sphere i towards its closest point (cx, cy, cz) on element w."""
+    if kind[w] == PLANE:
+        return -geom[w, 3], -geom[w, 4], -geom[w, 5]
+    return (cx - pos[i, 0]) / h, (cy - pos[i, 1]) / h, (cz - pos[i, 2]) / h
+
+
+@njit(inline="always")
+def _speed_bound(vel, wvel, i, w):
+    """An upper bound of the sphere's speed relative to wall element w (the sum of the
+    components' magnitudes): skips the normal of far elements."""
+    return (abs(vel[i, 0] - wvel[w, 0]) + abs(vel[i, 1] - wvel[w, 1])
+            + abs(vel[i, 2] - wvel[w, 2]))
 
 
 @njit(inline="always")
