@@ -12,12 +12,13 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
 
 from demcal import __version__
-from demcal.errors import DemcalError
+from demcal.errors import ConfigError, DemcalError
 from demcal.io.display import QUANTITIES, field_name, record_value
 from demcal.materials import (
     MaterialProperties,
@@ -171,6 +172,124 @@ def materials(
             t.add_row(" – ".join(p.materials), _fmt(p.restitution), _fmt(p.static_friction),
                       _fmt(p.rolling_friction))
         console.print(t)
+
+
+# ---------------------------------------------------------------- experiments
+
+# The headline value of each experiment, for the table.
+_HEADLINE = {"drop": ("rebound_height_mm", "restitution"), "slide": ("slide_angle_deg",),
+             "roll": ("roll_angle_deg",), "repose": ("repose_angle_deg",
+                                                     "repose_angle_std_deg", "n_filled")}
+
+
+@app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
+def experiment(
+    ctx: typer.Context,
+    name: Annotated[str, typer.Argument(help="drop, slide, roll or repose.")],
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the first replicate.")] = 0,
+    replicates: Annotated[int, typer.Option("--replicates", help="Runs with independent "
+                                            "seeds spawned from --seed.")] = 1,
+    as_json: Annotated[bool, typer.Option("--json", help="One JSON object per replicate.")]
+    = False,
+) -> None:
+    """Run a virtual bench test on the SN29 defaults. Further options set contact
+    parameters (--e, --A2, --A3, --B1, --B2, --B3 or their field names, e.g.
+    --wall-restitution) and config fields (e.g. --lift-speed-m-s 0.01)."""
+    from demcal.experiments import EXPERIMENTS, ContactParameters, replicate_seeds
+
+    with _user_errors():
+        if name not in EXPERIMENTS:
+            raise ConfigError(f"experiment {name!r}: unknown (allowed: "
+                              f"{', '.join(EXPERIMENTS)})")
+        cls = EXPERIMENTS[name]
+        params, config = _experiment_options(ctx.args, cls)
+        if replicates < 1:
+            raise ConfigError(f"--replicates {replicates}: must be >= 1")
+        if seed < 0:
+            raise ConfigError(f"--seed {seed}: must be >= 0")
+        test = cls(config)
+        contact = ContactParameters.from_records(test.particle.name, test.wall.name)
+        contact = ContactParameters.of({**contact.model_dump(), **params})
+        seeds = [seed] if replicates == 1 else replicate_seeds(seed, replicates)
+        results = []
+        with _progress(not as_json) as watch:
+            for k, s in enumerate(seeds):
+                results.append(test.run(contact, s, observers=[watch(f"{name} {k + 1}/"
+                                                                     f"{len(seeds)}")]))
+        if as_json:
+            typer.echo(json.dumps([r.to_json() for r in results], indent=2))
+        else:
+            _print_results(name, results)
+
+
+def _experiment_options(args: list[str], cls) -> tuple[dict, dict]:
+    """``--key value`` pairs: contact parameters (paper symbols or field names) and config
+    fields of ``cls``; anything else is refused."""
+    from demcal.experiments import PAPER_SYMBOLS, ContactParameters
+
+    contact_fields = set(ContactParameters.model_fields)
+    config_fields = set(cls.Config.model_fields)
+    params, config = {}, {}
+    i = 0
+    while i < len(args):
+        raw = args[i]
+        if not raw.startswith("--") or i + 1 >= len(args):
+            raise ConfigError(f"option {raw!r}: expected --name value (contact parameters "
+                              f"{', '.join(PAPER_SYMBOLS)} or config fields "
+                              f"{', '.join(sorted(f.replace('_', '-') for f in config_fields))})")
+        key = raw[2:]
+        field = PAPER_SYMBOLS.get(key, key.replace("-", "_"))
+        if field in contact_fields:
+            try:
+                params[field] = float(args[i + 1])
+            except ValueError:
+                raise ConfigError(f"--{key} {args[i + 1]!r}: must be a number") from None
+        elif field in config_fields:
+            config[field] = args[i + 1]
+        else:
+            raise ConfigError(f"option --{key}: unknown for {cls.name} (contact parameters "
+                              f"{', '.join(PAPER_SYMBOLS)}; config fields "
+                              f"{', '.join(sorted(f.replace('_', '-') for f in config_fields))})")
+        i += 2
+    return params, config
+
+
+@contextmanager
+def _progress(show: bool):
+    """An observer factory: a spinner with the simulated time of the running replicate."""
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    if not show:
+        yield lambda label: (10_000, lambda sim: None)
+        return
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                  console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("starting")
+
+        def watch(label):
+            return 2_000, lambda sim: bar.update(task, description=f"{label}: simulated "
+                                                 f"{sim.time:.2f} s, {sim.state.n} particles")
+        yield watch
+
+
+def _print_results(name: str, results) -> None:
+    heads = _HEADLINE[name]
+    t = Table(title=f"{name} experiment ({results[0].config.get('rolling_model')} rolling)")
+    for col in ("seed", *heads, "particles", "steps", "simulated s", "wall s"):
+        t.add_column(col, justify="right")
+    for r in results:
+        t.add_row(str(r.seed), *(_fmt(r.values[h]) for h in heads), str(r.n_particles),
+                  f"{r.steps:,}", f"{r.simulated_time_s:.2f}", f"{r.wall_time_s:.1f}")
+    console.print(t)
+    if name == "repose":
+        for r in results:
+            by = ", ".join(f"{k} {v:.2f}" for k, v in r.values["repose_angle_by_direction_deg"]
+                           .items())
+            console.print(f"seed {r.seed}: by direction (deg) {by}")
+    if len(results) > 1:
+        main = [r.values[heads[0]] for r in results]
+        console.print(f"{heads[0]}: mean {float(np.mean(main)):.4g}, std "
+                      f"{float(np.std(main, ddof=1)):.3g} over {len(main)} replicates")
 
 
 def main() -> None:

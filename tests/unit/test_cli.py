@@ -77,3 +77,36 @@ def test_console_script_exits_2_without_traceback(tmp_path):
     proc = subprocess.run([*cmd, "properties", "--no-such-flag"], capture_output=True,
                           text=True, check=False)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+def test_experiment_drop_json_has_the_measured_values_per_replicate():
+    result = runner.invoke(app, ["experiment", "drop", "--e", "0.5", "--replicates", "2",
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    runs = json.loads(result.output)
+    assert len(runs) == 2 and runs[0]["seed"] != runs[1]["seed"]
+    for run in runs:
+        assert run["rebound_height_mm"] == pytest.approx(62.5, rel=0.04)
+        assert run["params"]["wall_restitution"] == 0.5
+        assert {"n_particles", "steps", "wall_time_s", "seed", "digest"} <= set(run)
+
+
+def test_experiment_table_and_config_options():
+    result = runner.invoke(app, ["experiment", "roll", "--A3", "0.05", "--start-angle-deg",
+                                 "2"])
+    assert result.exit_code == 0, result.output
+    assert "roll_angle_deg" in result.output and "2.9" in result.output
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["experiment", "fly"], "experiment 'fly': unknown (allowed: drop, slide, roll, repose)"),
+    (["experiment", "drop", "--e", "1.5"], "wall_restitution = 1.5"),
+    (["experiment", "drop", "--e", "high"], "--e 'high': must be a number"),
+    (["experiment", "drop", "--colour", "red"], "option --colour: unknown for drop"),
+    (["experiment", "drop", "--release-height-mm", "-3"], "release_height_mm = '-3'"),
+    (["experiment", "drop", "--replicates", "0"], "--replicates 0: must be >= 1"),
+])
+def test_experiment_bad_input_is_one_line_and_exit_2(args, message):
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert message in result.output and "Traceback" not in result.output

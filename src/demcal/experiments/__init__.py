@@ -1,1 +1,42 @@
-"""Virtual bench tests: drop, incline slide and roll, cylinder-lift repose (issue 4)."""
+"""Virtual bench tests on the engine: drop, incline slide and roll, cylinder-lift repose.
+
+Each is an ``Experiment``: a validated config (the paper's set-up by default), and
+``run(params, seed) -> Result`` with the measured values, cost and a digest to cache by.
+``EXPERIMENTS`` maps the CLI names to the classes.
+"""
+
+from demcal.experiments.angle import ReposeAngle, repose_angle
+from demcal.experiments.base import (
+    PAPER_SYMBOLS,
+    ContactParameters,
+    Experiment,
+    ExperimentConfig,
+    Result,
+    replicate_seeds,
+)
+from demcal.experiments.drop import DropTest
+from demcal.experiments.incline import InclineRollTest, InclineSlideTest, NoOnsetError
+from demcal.experiments.repose import CylinderLiftReposeTest, PileNotSettledError
+
+EXPERIMENTS: dict[str, type[Experiment]] = {
+    cls.name: cls for cls in (DropTest, InclineSlideTest, InclineRollTest,
+                              CylinderLiftReposeTest)
+}
+
+__all__ = [
+    "EXPERIMENTS",
+    "PAPER_SYMBOLS",
+    "ContactParameters",
+    "CylinderLiftReposeTest",
+    "DropTest",
+    "Experiment",
+    "ExperimentConfig",
+    "InclineRollTest",
+    "InclineSlideTest",
+    "NoOnsetError",
+    "PileNotSettledError",
+    "ReposeAngle",
+    "Result",
+    "replicate_seeds",
+    "repose_angle",
+]

@@ -1,0 +1,192 @@
+"""What every virtual bench test shares: the contact parameters it varies, its config, its
+result, replicates with independent seeds, and the digest a campaign caches runs by."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from typing import Annotated, Any, ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+import demcal
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.engine.simulation import Simulation
+from demcal.errors import ConfigError, config_error_from_validation
+from demcal.materials import Interaction, Material, load_interaction, load_material
+
+Restitution = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]
+Friction = Annotated[float, Field(ge=0, allow_inf_nan=False)]
+
+# The paper's symbols for the six contact parameters a calibration varies.
+PAPER_SYMBOLS = {
+    "e": "wall_restitution", "A2": "wall_static_friction", "A3": "wall_rolling_friction",
+    "B1": "restitution", "B2": "static_friction", "B3": "rolling_friction",
+}
+
+Observer = tuple[int, Callable[[Simulation], None]]  # (every n steps, fn(sim))
+
+
+class ContactParameters(BaseModel):
+    """The contact parameters of a run: particle-wall (the paper's e, A2, A3) and
+    particle-particle (B1, B2, B3). Defaults: the paper's calibrated SN29-acrylic values."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    wall_restitution: Restitution = 0.474
+    wall_static_friction: Friction = 0.496
+    wall_rolling_friction: Friction = 0.0361
+    restitution: Restitution = 0.35
+    static_friction: Friction = 0.30
+    rolling_friction: Friction = 0.074
+
+    @classmethod
+    def of(cls, values: dict[str, float] | None = None, **more: float) -> ContactParameters:
+        """From field names or the paper's symbols (e, A2, A3, B1, B2, B3)."""
+        raw = {PAPER_SYMBOLS.get(k, k): v for k, v in {**(values or {}), **more}.items()}
+        try:
+            return cls(**raw)
+        except ValidationError as err:
+            raise config_error_from_validation(err, "contact parameters") from None
+
+    @classmethod
+    def from_records(cls, particle: str = "soybean_sn29",
+                     wall: str = "acrylic") -> ContactParameters:
+        """The built-in interaction records of a particle material and its wall."""
+        w, p = load_interaction(particle, wall), load_interaction(particle, particle)
+        return cls(wall_restitution=w.restitution, wall_static_friction=w.static_friction,
+                   wall_rolling_friction=w.rolling_friction, restitution=p.restitution,
+                   static_friction=p.static_friction, rolling_friction=p.rolling_friction)
+
+    def interactions(self, particle: str, wall: str) -> tuple[Interaction, Interaction]:
+        wall_pair = Interaction(materials=(particle, wall), restitution=self.wall_restitution,
+                                static_friction=self.wall_static_friction,
+                                rolling_friction=self.wall_rolling_friction)
+        pair = Interaction(materials=(particle, particle), restitution=self.restitution,
+                           static_friction=self.static_friction,
+                           rolling_friction=self.rolling_friction)
+        return wall_pair, pair
+
+
+class ExperimentConfig(BaseModel):
+    """Settings common to every experiment. ``time_step_s``: None = 20 % Rayleigh.
+    ``zero_ignored``: set to 0 the parameters the paper zeroes in this test (its
+    ``ignored`` list), as the paper does "to avoid interference"."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    material: str = "soybean_sn29"
+    wall_material: str = "acrylic"
+    rolling_model: str = "standard"
+    time_step_s: Annotated[float, Field(gt=0)] | None = None
+    zero_ignored: bool = True
+
+
+@dataclass(frozen=True)
+class Result:
+    """One run: the measured ``values`` (SI, plus the usual units in the key's suffix, e.g.
+    ``rebound_height_mm``), its size and cost, and what produced it."""
+
+    experiment: str
+    values: dict[str, Any]
+    n_particles: int
+    simulated_time_s: float
+    steps: int
+    wall_time_s: float
+    seed: int
+    params: ContactParameters
+    config: dict[str, Any]
+    digest: str
+    engine_version: str = demcal.__version__
+    arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
+
+    def to_json(self) -> dict[str, Any]:
+        """One JSON object: the values first, then the bookkeeping (arrays left out)."""
+        return {**self.values, "experiment": self.experiment, "n_particles": self.n_particles,
+                "simulated_time_s": self.simulated_time_s, "steps": self.steps,
+                "wall_time_s": self.wall_time_s, "seed": self.seed,
+                "params": self.params.model_dump(), "config": self.config,
+                "digest": self.digest, "engine_version": self.engine_version}
+
+
+class Experiment(ABC):
+    """A virtual bench test: ``run(params, seed)`` -> ``Result``.
+
+    Subclasses set ``name`` and ``Config`` and implement ``_run``, which returns the
+    measured values, the particle count, the simulation it used and any arrays to keep.
+    """
+
+    name: ClassVar[str]
+    Config: ClassVar[type[ExperimentConfig]]
+    ignored: ClassVar[tuple[str, ...]] = ()  # friction parameters the paper zeroes here
+
+    def __init__(self, config: ExperimentConfig | dict[str, Any] | None = None, **overrides):
+        if isinstance(config, ExperimentConfig):
+            raw = {**config.model_dump(), **overrides}
+        else:
+            raw = {**(config or {}), **overrides}
+        try:
+            self.config = self.Config(**raw)
+        except ValidationError as err:
+            raise config_error_from_validation(err, f"{self.name} config") from None
+        self.particle: Material = load_material(self.config.material)
+        self.wall: Material = load_material(self.config.wall_material)
+        if self.particle.kind != "particle" or self.wall.kind != "wall":
+            raise ConfigError(f"{self.name}: material = {self.config.material!r} must be a "
+                              f"particle material and wall_material = "
+                              f"{self.config.wall_material!r} a wall material")
+
+    def model(self, params: ContactParameters) -> HertzMindlin:
+        pairs = params.interactions(self.particle.name, self.wall.name)
+        return HertzMindlin((self.particle, self.wall), pairs, rolling=self.config.rolling_model)
+
+    def digest(self, params: ContactParameters, seed: int) -> str:
+        """SHA-256 of experiment, config, parameters, seed and engine version: a cache key."""
+        text = json.dumps({"experiment": self.name, "config": self.config.model_dump(),
+                           "params": params.model_dump(), "seed": seed,
+                           "engine": demcal.__version__}, sort_keys=True)
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def run(self, params: ContactParameters | None = None, seed: int = 0,
+            observers: Sequence[Observer] = ()) -> Result:
+        """Run once; ``observers`` (every, fn) watch the simulation (snapshots, logs)."""
+        params = params or ContactParameters.from_records(self.particle.name, self.wall.name)
+        if self.config.zero_ignored and self.ignored:
+            params = params.model_copy(update=dict.fromkeys(self.ignored, 0.0))
+        if not isinstance(seed, int | np.integer) or seed < 0:
+            raise ConfigError(f"seed = {seed!r}: must be an integer >= 0")
+        t0 = time.perf_counter()
+        values, n, sim, arrays = self._run(params, int(seed), list(observers))
+        return Result(self.name, values, n, sim.time, sim.step, time.perf_counter() - t0,
+                      int(seed), params, self.config.model_dump(), self.digest(params, seed),
+                      arrays=arrays)
+
+    def replicates(self, params: ContactParameters | None = None, count: int = 3,
+                   seed: int = 0) -> list[Result]:
+        """``count`` runs with independent seeds spawned from ``seed``."""
+        if count < 1:
+            raise ConfigError(f"replicates = {count}: must be >= 1")
+        return [self.run(params, s) for s in replicate_seeds(seed, count)]
+
+    @abstractmethod
+    def _run(self, params: ContactParameters, seed: int, observers: list[Observer]
+             ) -> tuple[dict[str, Any], int, Simulation, dict[str, np.ndarray]]:
+        ...
+
+    def _simulation(self, params: ContactParameters, state, walls, gravity, observers,
+                    **options) -> Simulation:
+        sim = Simulation(self.model(params), state, walls, gravity=gravity,
+                         dt=self.config.time_step_s, **options)
+        for every, fn in observers:
+            sim.add_observer(every, fn)
+        return sim
+
+
+def replicate_seeds(seed: int, count: int) -> list[int]:
+    """Independent seeds for ``count`` replicates (numpy's SeedSequence spawning)."""
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(count)]
