@@ -292,6 +292,146 @@ def _print_results(name: str, results) -> None:
                       f"{float(np.std(main, ddof=1)):.3g} over {len(main)} replicates")
 
 
+# ---------------------------------------------------------------- design of experiments
+
+doe_app = typer.Typer(help="Designs of experiments and response-surface analysis.",
+                      no_args_is_help=True)
+app.add_typer(doe_app, name="doe")
+_DESIGNS = ("ccd", "face", "inscribed", "box-behnken", "factorial", "fractional",
+            "plackett-burman", "lhs", "ascent")
+
+
+def _parse_factors(specs: list[str]):
+    from demcal.doe.designs import Factor
+
+    out = []
+    for spec in specs:
+        name, _, rng = spec.partition("=")
+        low, _, high = rng.partition(":")
+        try:
+            out.append(Factor(name.strip(), float(low), float(high)))
+        except ValueError:
+            raise ConfigError(f"--factor {spec!r}: expected NAME=LOW:HIGH (numbers; the "
+                              "actual values at coded -1 and +1)") from None
+    return out
+
+
+@doe_app.command("design")
+def doe_design(
+    kind: Annotated[str, typer.Argument(help=", ".join(_DESIGNS))],
+    factor: Annotated[list[str], typer.Option("--factor", help="NAME=LOW:HIGH, the actual "
+                                              "values at coded -1/+1; repeat per factor.")],
+    center: Annotated[int, typer.Option(help="Centre points (ccd, box-behnken, factorial).")]
+    = 6,
+    alpha: Annotated[float | None, typer.Option(help="CCD axial distance (default: "
+                                                "rotatable).")] = None,
+    generator: Annotated[str, typer.Option(help="Fractional factorial generator, e.g. "
+                                           "'a b c ab'.")] = "",
+    levels: Annotated[int, typer.Option(help="Steepest-ascent levels.")] = 7,
+    samples: Annotated[int, typer.Option(help="Latin-hypercube runs.")] = 10,
+    blocks: Annotated[bool, typer.Option(help="CCD in two blocks.")] = False,
+    seed: Annotated[int | None, typer.Option(help="Randomise the run order (and seed the "
+                                             "Latin hypercube).")] = None,
+    out: Annotated[Path | None, typer.Option(help="Write the design as CSV.")] = None,
+) -> None:
+    """Print (and write) a design in actual and coded units."""
+    from demcal.doe import designs as dz
+
+    with _user_errors():
+        fs = _parse_factors(factor)
+        makers = {
+            "ccd": lambda: dz.central_composite(fs, "rotatable", center, alpha, blocks),
+            "face": lambda: dz.central_composite(fs, "face", center, alpha, blocks),
+            "inscribed": lambda: dz.central_composite(fs, "inscribed", center, alpha, blocks),
+            "box-behnken": lambda: dz.box_behnken(fs, center),
+            "factorial": lambda: dz.full_factorial(fs, center),
+            "fractional": lambda: dz.fractional_factorial(fs, generator),
+            "plackett-burman": lambda: dz.plackett_burman(fs),
+            "lhs": lambda: dz.latin_hypercube(fs, samples, seed or 0),
+            "ascent": lambda: dz.steepest_ascent(fs, levels),
+        }
+        if kind not in makers:
+            raise ConfigError(f"design {kind!r}: allowed {', '.join(_DESIGNS)}")
+        d = makers[kind]()
+        if seed is not None:
+            d = d.randomized(seed)
+        if out is not None:
+            d.to_csv(out)
+        t = Table(title=f"{d.kind}: {d.runs} runs")
+        for col in ("std", "run", *(["block"] if d.blocks is not None else []), *d.names,
+                    *(f"{n} coded" for n in d.names)):
+            t.add_column(col, justify="right")
+        actual = d.actual
+        for run, std in enumerate(d.order, start=1):
+            block = [str(d.blocks[std])] if d.blocks is not None else []
+            t.add_row(str(std + 1), str(run), *block, *(f"{v:.4g}" for v in actual[std]),
+                      *(f"{v:.4g}" for v in d.coded[std]))
+        console.print(t)
+        if out is not None:
+            console.print(f"design written to {out}")
+
+
+@doe_app.command("analyze")
+def doe_analyze(
+    runs: Annotated[Path, typer.Argument(help="CSV: a column per factor (actual units) and "
+                                         "the response.")],
+    response: Annotated[str, typer.Option(help="The response column.")],
+    model: Annotated[str, typer.Option(help="linear, 2fi or quadratic.")] = "quadratic",
+    block: Annotated[str | None, typer.Option(help="The block column.")] = None,
+    factor: Annotated[list[str] | None, typer.Option(
+        "--factor", help="NAME=LOW:HIGH: a factor's -1/+1 levels (default: every other "
+        "column, centred on its range's midpoint, +-1 at its extremes).")] = None,
+    reduce: Annotated[bool, typer.Option(help="Backward elimination (p > 0.1), keeping "
+                                         "hierarchy.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+) -> None:
+    """Fit a response surface and print its ANOVA as Design-Expert does."""
+    from demcal.doe.designs import Design, Factor
+    from demcal.io.tables import read_csv_columns
+    from demcal.rsm.model import fit_response_surface, reduce_model
+
+    with _user_errors():
+        cols = read_csv_columns(runs)
+        for name in [response, *([block] if block else [])]:
+            if name not in cols:
+                raise ConfigError(f"{runs}: no column {name!r} (columns: {', '.join(cols)})")
+        skip = {response, block, "std", "run"}
+        fs = _parse_factors(factor) if factor else [
+            Factor(c, float(cols[c].min()), float(cols[c].max())) for c in cols
+            if c not in skip and not c.endswith("_coded")]
+        for f in fs:
+            if f.name not in cols:
+                raise ConfigError(f"{runs}: no column {f.name!r} for --factor")
+        coded = np.column_stack([f.code(cols[f.name]) for f in fs])
+        blocks = cols[block].astype(int) if block else None
+        design = Design("analyzed", tuple(fs), coded, blocks)
+        surface = fit_response_surface(design, cols[response], model=model)
+        if reduce:
+            surface = reduce_model(surface, design)
+        if as_json:
+            typer.echo(json.dumps({"anova": surface.anova.to_records(), "fit": surface.anova.fit,
+                                   "coefficients_coded": surface.coefficients_coded(),
+                                   "coefficients_actual": surface.coefficients_actual(),
+                                   "equation_actual": surface.equation()}, indent=2))
+            return
+        t = Table(title=f"ANOVA for the {model} model of {response}"
+                  f"{' (reduced)' if reduce else ''}")
+        for col in ("Source", "Sum of Squares", "df", "Mean Square", "F-value", "p-value", ""):
+            t.add_column(col, justify="left" if col == "Source" else "right")
+        for r in surface.anova.rows:
+            t.add_row(r.source, f"{r.sum_sq:.4g}", str(r.df), _fmt(r.mean_sq),
+                      _fmt(r.F), "" if r.p is None else ("< 0.0001" if r.p < 1e-4 else
+                                                         f"{r.p:.4f}"), r.mark)
+        console.print(t)
+        f = surface.anova.fit
+        console.print(f"Std. Dev. {f['std_dev']:.4g}   Mean {f['mean']:.4g}   C.V. % "
+                      f"{f['cv_percent']:.2f}   R² {f['r2']:.4f}   Adjusted R² "
+                      f"{f['r2_adj']:.4f}   Predicted R² {f['r2_pred']:.4f}   Adeq Precision "
+                      f"{f['adeq_precision']:.3f}   PRESS {f['press']:.4g}")
+        console.print("coded:  " + surface.equation(actual=False))
+        console.print("actual: " + surface.equation())
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="demcal")

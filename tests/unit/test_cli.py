@@ -110,3 +110,59 @@ def test_experiment_bad_input_is_one_line_and_exit_2(args, message):
     result = runner.invoke(app, args)
     assert result.exit_code == 2
     assert message in result.output and "Traceback" not in result.output
+
+
+TABLE6 = "examples/doe/chen2024_table6.csv"
+LEVELS = ["--factor", "B1=0.25:0.45", "--factor", "B2=0.25:0.35", "--factor", "B3=0.05:0.11"]
+
+
+def test_doe_analyze_prints_the_papers_anova_and_json():
+    result = runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle", *LEVELS])
+    assert result.exit_code == 0, result.output
+    assert "56.32" in result.output and "0.9321" in result.output and "0.9807" in result.output
+    result = runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle", *LEVELS,
+                                 "--json"])
+    out = json.loads(result.output)
+    assert {r["source"] for r in out["anova"]} >= {"Model", "Lack of Fit", "Cor Total"}
+    assert set(out["fit"]) == {"r2", "r2_adj", "r2_pred", "press", "adeq_precision", "std_dev",
+                               "mean", "cv_percent"}
+    assert round(out["coefficients_coded"]["B3"], 2) == 2.73
+    assert "B2*B3" in out["coefficients_actual"]
+    # without levels each factor is centred on its range: the ANOVA is the same
+    plain = json.loads(runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle",
+                                           "--json"]).output)
+    assert [r["sum_sq"] for r in plain["anova"]] == pytest.approx(
+        [r["sum_sq"] for r in out["anova"]])
+
+
+def test_doe_design_ccd_to_csv(tmp_path):
+    result = runner.invoke(app, ["doe", "design", "ccd", *LEVELS, "--seed", "3", "--out",
+                                 str(tmp_path / "ccd.csv")])
+    assert result.exit_code == 0, result.output
+    assert "20 runs" in result.output and "1.682" in result.output
+    lines = (tmp_path / "ccd.csv").read_text().splitlines()
+    assert lines[0] == "std,run,B1,B2,B3,B1_coded,B2_coded,B3_coded" and len(lines) == 21
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["doe", "design", "star", "--factor", "A=0:1"], "design 'star': allowed"),
+    (["doe", "design", "ccd", "--factor", "A=0-1"], "expected NAME=LOW:HIGH"),
+    (["doe", "analyze", TABLE6, "--response", "height"], "no column 'height'"),
+    (["doe", "analyze", TABLE6, "--response", "angle", "--model", "cubic"], "allowed linear"),
+    (["doe", "analyze", "nowhere.csv", "--response", "angle"], "file not found"),
+])
+def test_doe_bad_input_is_one_line_and_exit_2(args, message):
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2, result.output
+    assert message in result.output and "Traceback" not in result.output
+
+
+def test_doe_analyze_refuses_non_numeric_cells_and_too_few_runs(tmp_path):
+    bad = tmp_path / "bad.csv"
+    bad.write_text("A,B,y\n0,1,2\n1,x,3\n")
+    result = runner.invoke(app, ["doe", "analyze", str(bad), "--response", "y"])
+    assert result.exit_code == 2 and "line 3, column 'B': 'x' is not a number" in result.output
+    few = tmp_path / "few.csv"
+    few.write_text("A,B,y\n0,0,1\n1,0,2\n0,1,3\n1,1,4\n")
+    result = runner.invoke(app, ["doe", "analyze", str(few), "--response", "y"])
+    assert result.exit_code == 2 and "need more than 4 runs" in result.output

@@ -1,1 +1,21 @@
-"""Design generators: sweeps, steepest ascent, CCD, Box-Behnken, factorials (issue 5)."""
+"""Designs of experiments: factors in coded and actual units, sweeps, steepest ascent,
+central composite, Box-Behnken, factorials, Plackett-Burman, Latin hypercube (issue 5).
+The models fitted to their results are in ``demcal.rsm``."""
+
+from demcal.doe.designs import (
+    Design,
+    Factor,
+    box_behnken,
+    central_composite,
+    fractional_factorial,
+    full_factorial,
+    latin_hypercube,
+    plackett_burman,
+    rotatable_alpha,
+    steepest_ascent,
+    sweep,
+)
+
+__all__ = ["Design", "Factor", "box_behnken", "central_composite", "fractional_factorial",
+           "full_factorial", "latin_hypercube", "plackett_burman", "rotatable_alpha",
+           "steepest_ascent", "sweep"]

@@ -1,4 +1,5 @@
-"""Reading data files: TOML, and long-form CSV (``section,field,value`` rows)."""
+"""Reading data files: TOML, long-form CSV (``section,field,value`` rows) and wide CSV
+(a column per quantity, a row per run)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import csv
 import tomllib
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from demcal.errors import ConfigError
 
@@ -66,3 +69,36 @@ def read_long_csv(path: str | Path, text_fields: frozenset[str] = frozenset()) -
                               "not a number") from None
         table.setdefault(field, []).append(value)
     return out
+
+
+def read_csv_columns(path: str | Path) -> dict[str, np.ndarray]:
+    """Parse a wide CSV (a header row, then one row per run) into numeric columns; a
+    non-numeric or missing cell raises ``ConfigError`` naming its line and column."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except (IsADirectoryError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not a readable CSV text file ({exc})") from None
+    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
+             if line.strip() and not line.lstrip().startswith("#")]
+    if len(lines) < 2:
+        raise ConfigError(f"{path}: need a header row and at least one data row")
+    rows = list(csv.reader(line for _, line in lines))
+    header = [cell.strip() for cell in rows[0]]
+    if len(set(header)) != len(header) or "" in header:
+        raise ConfigError(f"{path}: line {lines[0][0]}: column names {header} must be "
+                          "distinct and non-empty")
+    values = np.empty((len(rows) - 1, len(header)))
+    for r, ((lineno, _), row) in enumerate(zip(lines[1:], rows[1:], strict=True)):
+        if len(row) != len(header):
+            raise ConfigError(f"{path}: line {lineno}: {len(row)} cells for {len(header)} "
+                              "columns")
+        for c, cell in enumerate(row):
+            try:
+                values[r, c] = float(cell)
+            except ValueError:
+                raise ConfigError(f"{path}: line {lineno}, column {header[c]!r}: "
+                                  f"{cell.strip()!r} is not a number") from None
+    return {name: values[:, c] for c, name in enumerate(header)}
