@@ -383,6 +383,9 @@ def doe_analyze(
         "column, centred on its range's midpoint, +-1 at its extremes).")] = None,
     reduce: Annotated[bool, typer.Option(help="Backward elimination (p > 0.1), keeping "
                                          "hierarchy.")] = False,
+    lack_of_fit: Annotated[bool, typer.Option("--lack-of-fit", help="Require the lack-of-fit "
+                                              "test (an error without replicated runs).")]
+    = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Fit a response surface and print its ANOVA as Design-Expert does."""
@@ -405,7 +408,8 @@ def doe_analyze(
         coded = np.column_stack([f.code(cols[f.name]) for f in fs])
         blocks = cols[block].astype(int) if block else None
         design = Design("analyzed", tuple(fs), coded, blocks)
-        surface = fit_response_surface(design, cols[response], model=model)
+        surface = fit_response_surface(design, cols[response], model=model,
+                                       lack_of_fit=True if lack_of_fit else None)
         if reduce:
             surface = reduce_model(surface, design)
         if as_json:

@@ -4,6 +4,7 @@ import json
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
@@ -112,7 +113,8 @@ def test_experiment_bad_input_is_one_line_and_exit_2(args, message):
     assert message in result.output and "Traceback" not in result.output
 
 
-TABLE6 = "examples/doe/chen2024_table6.csv"
+ROOT_DIR = Path(__file__).resolve().parents[2]
+TABLE6 = str(ROOT_DIR / "examples" / "doe" / "chen2024_table6.csv")
 LEVELS = ["--factor", "B1=0.25:0.45", "--factor", "B2=0.25:0.35", "--factor", "B3=0.05:0.11"]
 
 
@@ -166,3 +168,19 @@ def test_doe_analyze_refuses_non_numeric_cells_and_too_few_runs(tmp_path):
     few.write_text("A,B,y\n0,0,1\n1,0,2\n0,1,3\n1,1,4\n")
     result = runner.invoke(app, ["doe", "analyze", str(few), "--response", "y"])
     assert result.exit_code == 2 and "need more than 4 runs" in result.output
+
+
+def test_doe_analyze_blocks_and_lack_of_fit(tmp_path):
+    rows = Path(TABLE6).read_text().splitlines()[1:]  # below the comment line
+    blocked = tmp_path / "blocked.csv"
+    head, data = rows[0], rows[1:]
+    blocked.write_text("\n".join([head + ",block", *(r + (",1" if i < 10 else ",2")
+                                                      for i, r in enumerate(data))]))
+    out = json.loads(runner.invoke(app, ["doe", "analyze", str(blocked), "--response", "angle",
+                                         "--block", "block", "--json"]).output)
+    assert out["anova"][0]["source"] == "Block" and out["anova"][0]["df"] == 1
+    few = tmp_path / "noreps.csv"
+    few.write_text("A,B,y\n-1,-1,1\n1,-1,2\n-1,1,3\n1,1,5\n0,1,4\n")
+    result = runner.invoke(app, ["doe", "analyze", str(few), "--response", "y", "--model",
+                                 "linear", "--lack-of-fit"])
+    assert result.exit_code == 2 and "no replicated runs" in result.output

@@ -157,3 +157,40 @@ def test_curve_inverse_errors_outside_and_where_not_unique():
         bowl.inverse(0.5)
     with pytest.raises(DemcalError, match="needs more than 3 distinct x"):
         fit_curve([1, 2, 3], [1, 2, 3])
+
+
+def test_desirability_balances_several_responses():
+    """Maximise y1 = 5 + 2A (bounded 5..7) while y2 = 3 + B hits 3.5: the optimum is A = 1
+    and B = 0.5, every d = 1."""
+    from demcal.rsm import Goal, optimise
+
+    d = full_factorial([("A", 0, 1), ("B", 0, 1)], center=3)
+    y1 = 5 + 2 * d.coded[:, 0]
+    y2 = 3 + d.coded[:, 1]
+    s1 = fit_response_surface(d, y1, model="linear")
+    s2 = fit_response_surface(d, y2, model="linear")
+    goals = [Goal("maximize", 5.0, 7.0), Goal("target", 2.0, 4.0, target=3.5)]
+    best = optimise([s1, s2], goals, seed=0)[0]
+    assert best.desirability == pytest.approx(1.0, abs=1e-6)
+    assert best.coded == pytest.approx([1.0, 0.5], abs=1e-4)
+    # a weight above 1 makes a partial miss cost more
+    assert Goal("maximize", 0, 1, weight=2).desirability(0.5) == pytest.approx(0.25)
+    with pytest.raises(ConfigError, match="must lie in"):
+        Goal("target", 0, 1, target=2)
+
+
+def test_climb_needs_a_best_level_inside_the_path():
+    from demcal.rsm import climb_levels
+
+    path = steepest_ascent(F3, 5)
+    with pytest.raises(DemcalError, match="path's end"):
+        climb_levels(path, [20, 21, 22, 23, 22.4], 22.5)
+
+
+def test_anova_as_frame_and_markdown():
+    d = central_composite(F3)
+    s = fit_response_surface(d, _quadratic(d.coded) + np.linspace(0, 0.1, d.runs))
+    frame = s.anova.to_frame()
+    assert list(frame.columns) == ["sum_sq", "df", "mean_sq", "F", "p"]
+    assert frame.loc["Model", "df"] == 9
+    assert s.anova.to_markdown().startswith("| Source | Sum of Squares |")
