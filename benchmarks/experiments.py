@@ -43,18 +43,15 @@ def tables() -> None:
         r = DropTest().run(BASE.model_copy(update={"wall_restitution": e}))
         print(f"| {e:.2f} | {paper:.2f} | {e * e * 250:.2f} | {r.values['rebound_height_mm']:.2f}"
               f" | {r.values['restitution']:.4f} |")
-    print("\n| A2 | slide angle paper (°) | atan A2 (°) | demcal (°) |")
-    print("| --- | --- | --- | --- |")
-    for mu, paper in TABLE2.items():
-        r = InclineSlideTest().run(BASE.model_copy(update={"wall_static_friction": mu}))
-        print(f"| {mu:.2f} | {paper:.2f} | {math.degrees(math.atan(mu)):.2f} | "
-              f"{r.values['slide_angle_deg']:.2f} |")
-    print("\n| A3 | roll angle paper (°) | atan A3 (°) | demcal (°) |")
-    print("| --- | --- | --- | --- |")
-    for mu, paper in TABLE3.items():
-        r = InclineRollTest().run(BASE.model_copy(update={"wall_rolling_friction": mu}))
-        print(f"| {mu:.2f} | {paper:.2f} | {math.degrees(math.atan(mu)):.2f} | "
-              f"{r.values['roll_angle_deg']:.2f} |")
+    for test, field, key, paper, label in (
+            (InclineSlideTest(), "wall_static_friction", "slide_angle_deg", TABLE2, "A2"),
+            (InclineRollTest(), "wall_rolling_friction", "roll_angle_deg", TABLE3, "A3")):
+        print(f"\n| {label} | {key} paper (°) | atan {label} (°) | demcal (°) |")
+        print("| --- | --- | --- | --- |")
+        for mu, angle in paper.items():
+            r = test.run(BASE.model_copy(update={field: mu}))
+            print(f"| {mu:.2f} | {angle:.2f} | {math.degrees(math.atan(mu)):.2f} | "
+                  f"{r.values[key]:.2f} |")
 
 
 def _repose_row(label: str, params: ContactParameters, replicates: int, **config) -> list:

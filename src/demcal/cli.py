@@ -436,6 +436,138 @@ def doe_analyze(
         console.print("actual: " + surface.equation())
 
 
+# ---------------------------------------------------------------- the campaign
+
+
+@app.command()
+def calibrate(
+    config: Annotated[Path | None, typer.Argument(help="Campaign TOML (default: the paper's "
+                                                  "SN29 campaign).")] = None,
+    out: Annotated[Path, typer.Option(help="Output folder: runs.sqlite, results.json, "
+                                      "tables/, campaign.log.")] = Path("calibration"),
+    quick: Annotated[bool, typer.Option(help="Fewer, coarser runs: a first look in "
+                                        "minutes.")] = False,
+    executor: Annotated[str | None, typer.Option(help="serial, processes or dask "
+                                                 "(default: the config's).")] = None,
+    workers: Annotated[int | None, typer.Option(help="Worker processes.")] = None,
+    init: Annotated[Path | None, typer.Option(help="Write a commented campaign template "
+                                              "here and stop.")] = None,
+) -> None:
+    """Run the whole calibration chain; run it again to resume where it stopped."""
+    import logging
+
+    from demcal.calibration import Campaign, load_campaign, make_executor
+    from demcal.calibration.config import TEMPLATE
+
+    with _user_errors():
+        if init is not None:
+            if init.exists():
+                raise ConfigError(f"--init {init}: exists; not overwritten")
+            init.write_text(TEMPLATE)
+            console.print(f"campaign template written to {init}")
+            return
+        cfg = load_campaign(config)
+        if quick:
+            cfg = cfg.quick()
+        ex = cfg.executor
+        kind = executor or ex.kind
+        out.mkdir(parents=True, exist_ok=True)
+        handler = logging.FileHandler(out / "campaign.log")
+        handler.setFormatter(logging.Formatter("%(asctime)s %(levelname)s %(message)s"))
+        logger = logging.getLogger("demcal.calibration")
+        logger.setLevel(logging.INFO)
+        logger.addHandler(handler)
+        pool = make_executor(kind, workers or ex.workers, ex.address)
+        try:
+            with _stage_bars() as progress:
+                results = Campaign(cfg, out, pool, progress).run()
+        finally:
+            pool.close()
+            logger.removeHandler(handler)
+            handler.close()
+        _print_campaign(results, out)
+
+
+@contextmanager
+def _stage_bars():
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TimeRemainingColumn
+
+    with Progress("{task.description}", BarColumn(), MofNCompleteColumn(),
+                  TimeRemainingColumn(), console=Console(stderr=True)) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=total)
+            bar.update(tasks[stage], completed=done, total=total)
+        yield progress
+
+
+def _print_campaign(results: dict, out: Path) -> None:
+    t = Table(title=f"calibrated parameters ({results['material']} on "
+              f"{results['wall_material']})")
+    for col in ("pair", "restitution", "static friction", "rolling friction"):
+        t.add_column(col, justify="right")
+    for key, label in (("particle_wall", "particle-wall (e, A2, A3)"),
+                       ("particle_particle", "particle-particle (B1, B2, B3)")):
+        v = results[key]
+        t.add_row(label, _fmt(v["restitution"]), _fmt(v["static_friction"]),
+                  _fmt(v["rolling_friction"]))
+    console.print(t)
+    ver = results["verification"]
+    if ver:
+        console.print(f"repose verification: {', '.join(f'{a:.2f}' for a in ver['replicates_deg'])}"
+                      f" deg; mean {ver['mean_deg']:.2f} against {ver['target_deg']} deg, mean "
+                      f"relative error {ver['mean_relative_error_percent']:.2f} %")
+    console.print(f"{results['simulations']} simulations ({results['reused_runs']} reused), "
+                  f"{results['wall_time_s']:.0f} s; results in {out / 'results.json'}")
+
+
+@app.command()
+def status(outdir: Annotated[Path, typer.Argument(help="A campaign's output folder.")]) -> None:
+    """Stages, progress and failures of a campaign."""
+    from demcal.calibration import RunStore
+
+    with _user_errors():
+        if not (outdir / "runs.sqlite").exists():
+            raise ConfigError(f"{outdir}: no runs.sqlite (not a campaign folder)")
+        store = RunStore(outdir / "runs.sqlite")
+        t = Table(title=f"campaign {outdir}")
+        for col in ("stage", "planned", "succeeded", "failed"):
+            t.add_column(col, justify="right")
+        for name, total, ok, bad in store.stages():
+            t.add_row(name, str(total), str(ok), str(bad))
+        console.print(t)
+        for run in store.runs():
+            if run.status == "failed":
+                console.print(f"failed: {run.stage} seed {run.seed} (attempts {run.attempts}): "
+                              f"{run.error}")
+        done = (outdir / "results.json").exists()
+        console.print("finished: results.json written" if done else "not finished")
+
+
+@app.command()
+def runs(outdir: Annotated[Path, typer.Argument(help="A campaign's output folder.")],
+         as_csv: Annotated[bool, typer.Option("--csv", help="CSV on stdout.")] = False) -> None:
+    """The runs table of a campaign."""
+    from demcal.calibration import RunStore
+
+    with _user_errors():
+        if not (outdir / "runs.sqlite").exists():
+            raise ConfigError(f"{outdir}: no runs.sqlite (not a campaign folder)")
+        store = RunStore(outdir / "runs.sqlite")
+        if as_csv:
+            store.export_csv(sys.stdout)
+            return
+        t = Table(title=f"runs of {outdir}")
+        for col in ("stage", "experiment", "seed", "status", "wall s"):
+            t.add_column(col)
+        for r in store.runs():
+            t.add_row(r.stage, r.experiment, str(r.seed), r.status,
+                      "" if r.wall_time_s is None else f"{r.wall_time_s:.1f}")
+        console.print(t)
+
+
 def main() -> None:
     """Console-script entry point."""
     app(prog_name="demcal")

@@ -1,1 +1,11 @@
-"""The calibration campaign: stages, run store and executors (issue 6)."""
+"""The calibration campaign: the paper's whole chain (material properties, particle-wall
+sweeps and inverses, steepest ascent, CCD, ANOVA, optimisation, verification) on a run
+store that makes it resumable, through a serial, process-pool or Dask executor (issue 6)."""
+
+from demcal.calibration.campaign import Campaign, CampaignError
+from demcal.calibration.config import CampaignConfig, load_campaign
+from demcal.calibration.executors import make_executor
+from demcal.calibration.store import RunStore
+
+__all__ = ["Campaign", "CampaignConfig", "CampaignError", "RunStore", "load_campaign",
+           "make_executor"]

@@ -94,7 +94,7 @@ class CylinderLiftReposeTest(Experiment):
         keep = ~state.removed
         angle = repose_angle(state.position[keep], state.radius[keep])
         values = {
-            "repose_angle_deg": angle.mean,
+            "repose_angle_deg": angle.mean, "repose_angle_rad": float(np.radians(angle.mean)),
             "repose_angle_by_direction_deg": angle.by_direction,
             "repose_angle_std_deg": angle.std,
             "pile_height_mm": angle.height / units.MM,

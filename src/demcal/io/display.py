@@ -46,6 +46,7 @@ QUANTITIES: dict[str, Display] = {
     "static_friction": Display("Static friction (wall, bench)", "-", "", _ONE, "Eq 9 tan α_s"),
     "roll_angle": Display("Roll angle", "°", "deg", 1 / units.DEG, "bench"),
     "rolling_friction": Display("Rolling friction (wall, bench)", "-", "", _ONE, "tan α_r"),
+    "repose_angle": Display("Repose angle (cylinder lift)", "°", "deg", 1 / units.DEG, "bench"),
 }
 
 

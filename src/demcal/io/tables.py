@@ -29,6 +29,18 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
 
 
+def _csv_lines(path: Path) -> list[tuple[int, str]]:
+    """The (line number, text) of a CSV file's lines, blank and ``#`` lines left out."""
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ConfigError(f"{path}: file not found") from None
+    except (IsADirectoryError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: not a readable CSV text file ({exc})") from None
+    return [(n, line) for n, line in enumerate(text.splitlines(), start=1)
+            if line.strip() and not line.lstrip().startswith("#")]
+
+
 def read_long_csv(path: str | Path, text_fields: frozenset[str] = frozenset()) -> dict[str, Any]:
     """Parse a long-form CSV into ``{section: {field: [values...]}}``.
 
@@ -37,14 +49,7 @@ def read_long_csv(path: str | Path, text_fields: frozenset[str] = frozenset()) -
     and lines starting with ``#`` are skipped.
     """
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except (IsADirectoryError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not a readable CSV text file ({exc})") from None
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
+    lines = _csv_lines(path)
     if not lines:
         raise ConfigError(f"{path}: empty CSV file, expected the header {','.join(CSV_COLUMNS)}")
     rows = list(csv.reader(line for _, line in lines))
@@ -75,14 +80,7 @@ def read_csv_columns(path: str | Path) -> dict[str, np.ndarray]:
     """Parse a wide CSV (a header row, then one row per run) into numeric columns; a
     non-numeric or missing cell raises ``ConfigError`` naming its line and column."""
     path = Path(path)
-    try:
-        text = path.read_text()
-    except FileNotFoundError:
-        raise ConfigError(f"{path}: file not found") from None
-    except (IsADirectoryError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: not a readable CSV text file ({exc})") from None
-    lines = [(n, line) for n, line in enumerate(text.splitlines(), start=1)
-             if line.strip() and not line.lstrip().startswith("#")]
+    lines = _csv_lines(path)
     if len(lines) < 2:
         raise ConfigError(f"{path}: need a header row and at least one data row")
     rows = list(csv.reader(line for _, line in lines))

@@ -219,6 +219,7 @@ class BenchMeasurements(BaseModel):
     drop: DropTest | None = None
     slide: AngleTest | None = None
     roll: AngleTest | None = None
+    repose: AngleTest | None = None  # cylinder-lift angle of repose on the plate
     source: Source | None = None
 
 
@@ -288,6 +289,7 @@ class MaterialProperties:
     static_friction: Summary | None = None
     roll_angle: Summary | None = None
     rolling_friction: Summary | None = None
+    repose_angle: Summary | None = None
     source: Source | None = None
 
     def quantities(self) -> dict[str, Summary]:
@@ -387,6 +389,8 @@ def derive_properties(m: BenchMeasurements) -> MaterialProperties:
             a = np.array(test.angle_deg) * units.DEG
             out[angle_key] = Summary.of(a)
             out[coeff_key] = Summary.of(eq.friction_from_angle(a))
+    if m.repose is not None:
+        out["repose_angle"] = Summary.of(np.array(m.repose.angle_deg) * units.DEG)
     return MaterialProperties(name=m.name, display_name=m.display_name,
                               wall_material=m.wall_material, source=m.source, **out)
 

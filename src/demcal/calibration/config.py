@@ -1,0 +1,191 @@
+"""A campaign's config: one TOML file, validated before any simulation starts. The default
+is the paper's SN29 campaign; ``quick()`` the same chain with fewer, coarser runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from demcal.errors import ConfigError, config_error_from_validation
+from demcal.io.tables import read_toml
+
+STAGES = ("wall_restitution", "wall_static_friction", "wall_rolling_friction", "particle")
+Replicates = Annotated[int, Field(ge=1, le=100)]
+
+
+class _Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Sweep(_Section):
+    """A single-factor sweep from ``start`` to ``stop`` in ``step``, ``replicates`` each."""
+
+    start: float
+    stop: float
+    step: Annotated[float, Field(gt=0)]
+    replicates: Replicates = 3
+
+    @model_validator(mode="after")
+    def _order(self) -> Sweep:
+        if not self.stop > self.start:
+            raise ValueError(f"stop {self.stop} must exceed start {self.start}")
+        return self
+
+
+class WallConfig(_Section):
+    """Particle-wall stages (paper: Tables 1-3), each a sweep, a quadratic curve and its
+    inverse at the bench measurement, then ``verification_replicates`` runs there."""
+
+    restitution: Sweep = Sweep(start=0.40, stop=0.60, step=0.05)
+    static_friction: Sweep = Sweep(start=0.35, stop=0.60, step=0.05)
+    rolling_friction: Sweep = Sweep(start=0.02, stop=0.07, step=0.01)
+    verification_replicates: Replicates = 3
+
+
+class ParticleConfig(_Section):
+    """Particle-particle stage (paper: Tables 4-8): steepest ascent over the three ranges
+    in ``levels`` levels, a CCD around the best level, quadratic model, optimisation to the
+    measured repose angle, verification."""
+
+    restitution: tuple[float, float] = (0.15, 0.75)
+    static_friction: tuple[float, float] = (0.20, 0.50)
+    rolling_friction: tuple[float, float] = (0.02, 0.20)
+    levels: Annotated[int, Field(ge=3, le=20)] = 7
+    ascent_replicates: Replicates = 1
+    ccd: Literal["rotatable", "face", "inscribed"] = "rotatable"
+    center_points: Annotated[int, Field(ge=1, le=20)] = 6
+    design_replicates: Replicates = 1
+    verification_replicates: Replicates = 5
+
+
+class Targets(_Section):
+    """Bench values to calibrate to; by default the means of the bench measurements."""
+
+    rebound_height_mm: Annotated[float, Field(gt=0)] | None = None
+    slide_angle_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+    roll_angle_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+    repose_angle_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+
+
+class ExecutorConfig(_Section):
+    kind: Literal["serial", "processes", "dask"] = "processes"
+    workers: Annotated[int, Field(ge=1)] | None = None
+    address: str | None = None
+
+
+class CampaignConfig(_Section):
+    """The whole campaign. ``measurements``: a bench-measurement file (default: the
+    material's built-in bench data); ``skip``: stages to leave out (their parameters then
+    come from the built-in interaction records); ``experiments``: config overrides per
+    experiment (drop, slide, roll, repose), e.g. ``repose = {lift_speed_m_s = 0.01}``."""
+
+    material: str = "soybean_sn29"
+    wall_material: str = "acrylic"
+    measurements: str | None = None
+    seed: Annotated[int, Field(ge=0)] = 0
+    skip: tuple[str, ...] = ()
+    targets: Targets = Targets()
+    wall: WallConfig = WallConfig()
+    particle: ParticleConfig = ParticleConfig()
+    experiments: dict[Literal["drop", "slide", "roll", "repose"], dict[str, Any]] = {}
+    executor: ExecutorConfig = ExecutorConfig()
+
+    @model_validator(mode="after")
+    def _stages(self) -> CampaignConfig:
+        bad = [s for s in self.skip if s not in STAGES]
+        if bad:
+            raise ValueError(f"skip {bad}: allowed {', '.join(STAGES)}")
+        return self
+
+    def experiment_config(self, name: str) -> dict[str, Any]:
+        return {"material": self.material, "wall_material": self.wall_material,
+                **self.experiments.get(name, {})}
+
+    def quick(self) -> CampaignConfig:
+        """The same chain, fewer and coarser runs: 4-level sweeps without replicates, faster
+        tilts, a 5-level climb, a face-centred CCD with 2 centre points and 3 verification
+        runs, the repose test as in the full campaign (a first look in a few minutes, not a
+        calibration to publish: single runs of a test that scatters by 2-3 degrees)."""
+        w, p = self.wall, self.particle
+
+        def four(sw: Sweep) -> Sweep:  # four levels: the fewest a quadratic can be tested on
+            return sw.model_copy(update={"replicates": 1, "step": (sw.stop - sw.start) / 3})
+
+        ex = {k: dict(v) for k, v in self.experiments.items()}
+        ex.setdefault("slide", {}).update(tilt_rate_deg_s=4.0, start_angle_deg=15.0)
+        ex.setdefault("roll", {}).update(tilt_rate_deg_s=2.0)
+        return self.model_copy(update={
+            "wall": w.model_copy(update={
+                "restitution": four(w.restitution), "static_friction": four(w.static_friction),
+                "rolling_friction": four(w.rolling_friction), "verification_replicates": 1}),
+            "particle": p.model_copy(update={"levels": 5, "ccd": "face", "center_points": 2,
+                                             "verification_replicates": 3}),
+            "experiments": ex})
+
+
+def load_campaign(path: str | Path | None) -> CampaignConfig:
+    """The campaign of a TOML file, or the built-in SN29 one (None)."""
+    if path is None:
+        return CampaignConfig()
+    raw = read_toml(path)
+    try:
+        return CampaignConfig.model_validate(raw)
+    except ValidationError as err:
+        raise config_error_from_validation(err, str(path)) from None
+
+
+TEMPLATE = '''# demcal calibration campaign. Every field is optional; the defaults are the paper's
+# SN29 campaign (Chen et al. 2024). Run: demcal calibrate this.toml --out results/
+material = "soybean_sn29"        # a built-in record name or a material TOML path
+wall_material = "acrylic"
+# measurements = "my_bench.toml"  # raw bench repeats (see examples/measurements/README.md)
+seed = 0
+skip = []                        # any of: wall_restitution, wall_static_friction,
+                                 #         wall_rolling_friction, particle
+
+[targets]                        # default: the means of the bench measurements
+# rebound_height_mm = 59.93
+# slide_angle_deg = 26.397
+# roll_angle_deg = 2.375
+repose_angle_deg = 22.5
+
+[wall]                           # particle-wall sweeps (paper Tables 1-3)
+restitution = {start = 0.40, stop = 0.60, step = 0.05, replicates = 3}
+static_friction = {start = 0.35, stop = 0.60, step = 0.05, replicates = 3}
+rolling_friction = {start = 0.02, stop = 0.07, step = 0.01, replicates = 3}
+verification_replicates = 3
+
+[particle]                       # particle-particle: climb, CCD, optimum (Tables 4-8)
+restitution = [0.15, 0.75]
+static_friction = [0.20, 0.50]
+rolling_friction = [0.02, 0.20]
+levels = 7
+ascent_replicates = 1
+ccd = "rotatable"                # rotatable, face or inscribed
+center_points = 6
+design_replicates = 1
+verification_replicates = 5
+
+[experiments]                    # settings of each virtual bench test
+repose = {lift_speed_m_s = 0.01}
+# slide = {tilt_rate_deg_s = 1.0}
+
+[executor]
+kind = "processes"               # serial, processes or dask
+# workers = 2
+# address = "tcp://scheduler:8786"   # dask: an existing cluster's scheduler
+'''
+
+
+def validate_toml_text(text: str, source: str) -> CampaignConfig:
+    """Validate campaign TOML given as text (used for the template's self-check)."""
+    import tomllib
+
+    try:
+        return CampaignConfig.model_validate(tomllib.loads(text))
+    except (ValidationError, tomllib.TOMLDecodeError) as err:
+        if isinstance(err, ValidationError):
+            raise config_error_from_validation(err, source) from None
+        raise ConfigError(f"{source}: not valid TOML ({err})") from None

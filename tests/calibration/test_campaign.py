@@ -1,0 +1,164 @@
+"""The campaign end to end on tiny settings: every executor, resume after a kill, two
+campaigns on one store, and invalid configs."""
+
+import json
+import os
+import re
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from demcal.calibration import Campaign, CampaignConfig, load_campaign, make_executor
+from demcal.errors import ConfigError
+from demcal.io.tables import read_toml
+from demcal.materials import Interaction
+
+TINY = """
+seed = 1
+{skip}
+[wall]
+restitution = {{start = 0.40, stop = 0.60, step = 0.0666666666667, replicates = 1}}
+static_friction = {{start = 0.40, stop = 0.55, step = 0.05, replicates = 1}}
+rolling_friction = {{start = 0.02, stop = 0.05, step = 0.01, replicates = 2}}
+verification_replicates = 1
+[particle]
+levels = 5
+ccd = "face"
+center_points = 2
+verification_replicates = 1
+[experiments]
+slide = {{start_angle_deg = 18.0, tilt_rate_deg_s = 4.0}}
+roll = {{tilt_rate_deg_s = 2.0}}
+repose = {{cylinder_height_mm = 40.0, lift_speed_m_s = 0.05}}
+"""
+WALL_RUNS = 4 + 1 + 4 + 1 + 4 * 2 + 1  # sweeps and verifications of the wall stages
+
+
+def _config(tmp_path, wall_only=True) -> Path:
+    path = tmp_path / "tiny.toml"
+    path.write_text(TINY.format(skip='skip = ["particle"]' if wall_only else ""))
+    return path
+
+
+def _run(config_path, out, kind="serial", workers=None):
+    cfg = load_campaign(config_path)
+    pool = make_executor(kind, workers)
+    try:
+        return Campaign(cfg, out, pool).run()
+    finally:
+        pool.close()
+
+
+def _rows(out) -> list[tuple]:
+    with sqlite3.connect(out / "runs.sqlite") as db:
+        return db.execute("SELECT digest, status FROM runs").fetchall()
+
+
+def test_whole_chain_end_to_end_and_resumed(tmp_path):
+    out = tmp_path / "out"
+    results = _run(_config(tmp_path, wall_only=False), out)
+    for key in ("restitution", "static_friction", "rolling_friction"):
+        assert 0 < results["particle_wall"][key] and 0 < results["particle_particle"][key]
+    v = results["verification"]
+    assert set(v) >= {"target_deg", "replicates_deg", "mean_deg", "mean_relative_error_percent"}
+    assert v["target_deg"] == 22.5 and len(v["replicates_deg"]) == 1
+    assert results["simulations"] == len(_rows(out)) == WALL_RUNS + 5 + 16 + 1
+    assert results["wall_time_s"] > 0
+    # the bench targets are met by the calibrated wall parameters within the sweep's fit
+    stages = results["stages"]
+    assert stages["wall_restitution"]["verification_error_percent"] < 2.0
+    assert stages["wall_rolling_friction"]["verification_error_percent"] < 5.0
+    assert {p.name for p in (out / "tables").iterdir()} >= {
+        "wall_restitution_sweep.csv", "particle_ascent.csv", "particle_ccd.csv",
+        "particle_anova.csv", "particle_verification.csv"}
+    records = read_toml(out / "interactions.toml")["interaction"]
+    pairs = [Interaction.model_validate(r) for r in records]
+    assert {p.materials for p in pairs} == {("acrylic", "soybean_sn29"),
+                                            ("soybean_sn29", "soybean_sn29")}
+    again = _run(_config(tmp_path, wall_only=False), out)
+    assert again["simulations"] == 0 and again["reused_runs"] == results["simulations"]
+    assert again["particle_particle"] == results["particle_particle"]
+
+
+@pytest.mark.parametrize("kind", ["processes", "dask"])
+def test_every_executor_gives_the_serial_results(tmp_path, kind):
+    serial = _run(_config(tmp_path), tmp_path / "serial")
+    other = _run(_config(tmp_path), tmp_path / kind, kind, workers=2)
+    assert other["particle_wall"] == serial["particle_wall"]
+    assert other["simulations"] == serial["simulations"] == WALL_RUNS
+
+
+def _cli(config, out) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "demcal.cli", "calibrate", str(config),
+                             "--out", str(out), "--executor", "serial"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+
+
+def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
+    out = tmp_path / "out"
+    config = _config(tmp_path)
+    proc = _cli(config, out)
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if (out / "runs.sqlite").exists() and len(_rows(out)) >= 6:
+            break
+        time.sleep(0.05)
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    before = {d for d, s in _rows(out) if s == "succeeded"}
+    assert 6 <= len(before) < WALL_RUNS, "killed too late to test a resume"
+    results = _run(config, out)
+    after = _rows(out)
+    assert len(after) == len({d for d, _ in after}) == WALL_RUNS
+    assert results["simulations"] == WALL_RUNS - len(before)
+    assert results["reused_runs"] >= len(before)
+
+
+def test_two_campaigns_on_one_store(tmp_path):
+    out = tmp_path / "shared"
+    config = _config(tmp_path)
+    procs = [_cli(config, out) for _ in range(2)]
+    for p in procs:
+        assert p.wait(timeout=300) == 0, p.stderr.read()
+    rows = _rows(out)
+    assert len(rows) == WALL_RUNS and all(s == "succeeded" for _, s in rows)
+    results = json.loads((out / "results.json").read_text())
+    assert results["particle_wall"] == _run(config, tmp_path / "alone")["particle_wall"]
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("colour = 'red'", "colour"),
+    ("skip = ['everything']", "skip ['everything']: allowed wall_restitution"),
+    ("[wall]\nrestitution = {start = 0.6, stop = 0.4, step = 0.05}", "stop 0.4 must exceed"),
+    ("[executor]\nkind = 'cloud'", "executor.kind"),
+    ("[particle]\nlevels = 2", "particle.levels"),
+    ("[experiments]\nfly = {speed = 1}", "experiments"),
+])
+def test_invalid_configs_are_clear_errors(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ConfigError, match=re.escape(message)):
+        load_campaign(path)
+
+
+def test_cli_init_writes_a_valid_template_and_bad_config_exits_2(tmp_path):
+    from typer.testing import CliRunner
+
+    from demcal.cli import app
+
+    runner = CliRunner()
+    template = tmp_path / "mine.toml"
+    assert runner.invoke(app, ["calibrate", "--init", str(template)]).exit_code == 0
+    assert load_campaign(template) == CampaignConfig(
+        targets={"repose_angle_deg": 22.5}, experiments={"repose": {"lift_speed_m_s": 0.01}})
+    bad = tmp_path / "bad.toml"
+    bad.write_text("seed = -1\n")
+    result = runner.invoke(app, ["calibrate", str(bad), "--out", str(tmp_path / "o")])
+    assert result.exit_code == 2 and "seed" in result.output and "Traceback" not in result.output
+    result = runner.invoke(app, ["status", str(tmp_path / "nowhere")])
+    assert result.exit_code == 2 and "not a campaign folder" in result.output
