@@ -85,12 +85,31 @@ def test_whole_chain_end_to_end_and_resumed(tmp_path):
     assert again["particle_particle"] == results["particle_particle"]
 
 
-@pytest.mark.parametrize("kind", ["processes", "dask"])
-def test_every_executor_gives_the_serial_results(tmp_path, kind):
+def test_the_whole_chain_on_worker_processes_matches_serial(tmp_path):
+    """Same seeds, same runs: the pool's campaign is the serial one, bit for bit."""
+    serial = _run(_config(tmp_path, wall_only=False), tmp_path / "serial")
+    pool = _run(_config(tmp_path, wall_only=False), tmp_path / "pool", "processes", workers=2)
+    for key in ("particle_wall", "particle_particle", "verification"):
+        assert pool[key] == serial[key]
+
+
+def test_a_local_dask_cluster_of_two_workers_matches_serial(tmp_path):
     serial = _run(_config(tmp_path), tmp_path / "serial")
-    other = _run(_config(tmp_path), tmp_path / kind, kind, workers=2)
-    assert other["particle_wall"] == serial["particle_wall"]
-    assert other["simulations"] == serial["simulations"] == WALL_RUNS
+    dask = _run(_config(tmp_path), tmp_path / "dask", "dask", workers=2)
+    assert dask["particle_wall"] == serial["particle_wall"]
+    assert dask["simulations"] == serial["simulations"] == WALL_RUNS
+
+
+def test_a_material_derived_from_bench_measurements(tmp_path):
+    root = Path(__file__).resolve().parents[2]
+    path = tmp_path / "mine.toml"
+    bench = root / "examples" / "measurements" / "my_soybean.toml"
+    path.write_text(f'material = "measurements"\nmeasurements = "{bench}"\n'
+                    + TINY.format(skip='skip = ["particle"]'))
+    results = _run(path, tmp_path / "out")
+    assert (tmp_path / "out" / "material.toml").exists()
+    assert results["simulations"] == WALL_RUNS
+    assert 0.3 < results["particle_wall"]["restitution"] < 0.7
 
 
 def _cli(config, out) -> subprocess.Popen:
@@ -138,6 +157,7 @@ def test_two_campaigns_on_one_store(tmp_path):
     ("[executor]\nkind = 'cloud'", "executor.kind"),
     ("[particle]\nlevels = 2", "particle.levels"),
     ("[experiments]\nfly = {speed = 1}", "experiments"),
+    ("material = 'measurements'", "needs a measurements file"),
 ])
 def test_invalid_configs_are_clear_errors(tmp_path, text, message):
     path = tmp_path / "bad.toml"

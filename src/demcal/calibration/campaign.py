@@ -36,7 +36,13 @@ from demcal.calibration.store import RunStore
 from demcal.doe.designs import Design, central_composite, steepest_ascent, sweep
 from demcal.errors import DemcalError
 from demcal.experiments import EXPERIMENTS, ContactParameters
-from demcal.materials import builtin_measurements, derive_properties, load_measurements
+from demcal.materials import (
+    builtin_measurements,
+    derive_properties,
+    load_material,
+    load_measurements,
+    save_material,
+)
 from demcal.rsm import Goal, climb_levels, fit_curve, fit_response_surface, optimise
 
 log = logging.getLogger("demcal.calibration")
@@ -76,9 +82,19 @@ class Campaign:
     def run(self) -> dict[str, Any]:
         t0 = time.perf_counter()
         c = self.config
-        targets = self._targets()
-        log.info("campaign: material %s on %s, targets %s", c.material, c.wall_material, targets)
-        params = ContactParameters.from_records(c.material, c.wall_material)
+        measurements = load_measurements(c.measurements) if c.measurements else \
+            builtin_measurements(c.material)
+        props = derive_properties(measurements)
+        targets = self._targets(props)
+        self._material = self._material_record(props)
+        name = load_material(self._material).name
+        log.info("campaign: material %s on %s, targets %s", name, c.wall_material, targets)
+        try:
+            params = ContactParameters.from_records(name, c.wall_material)
+        except DemcalError:  # a new material: start from the paper's values
+            params = ContactParameters()
+            log.info("no built-in interaction records for %s: starting values %s", name,
+                     params.model_dump())
         wall_out: dict[str, Any] = {}
         for stage, (experiment, name, key) in WALL_STAGES.items():
             if stage in c.skip:
@@ -112,11 +128,18 @@ class Campaign:
                  self.reused, results["wall_time_s"])
         return results
 
-    def _targets(self) -> dict[str, float]:
+    def _material_record(self, props) -> str:
+        """The material to simulate: the config's name or file, or (``material =
+        "measurements"``) the record derived from the bench measurements, written to
+        OUT/material.toml."""
+        if self.config.material != "measurements":
+            return self.config.material
+        path = self.out / "material.toml"
+        save_material(props.to_material(), path)
+        return str(path)
+
+    def _targets(self, props) -> dict[str, float]:
         c = self.config
-        m = load_measurements(c.measurements) if c.measurements else \
-            builtin_measurements(c.material)
-        props = derive_properties(m)
         t = c.targets
         mean = {k: (None if v is None else v.mean) for k, v in props.quantities().items()}
         out = {
@@ -239,7 +262,7 @@ class Campaign:
         resumed campaign asks for the very same runs."""
         entropy = [self.config.seed, *(ord(ch) for ch in stage), *(hash_key(k) for k in key)]
         seed = int(np.random.SeedSequence(entropy).generate_state(1)[0])
-        config = self.config.experiment_config(experiment)
+        config = {**self.config.experiment_config(experiment), "material": self._material}
         exp = EXPERIMENTS[experiment](config)
         # the digest is of the parameters the run will use (zeroed ones included)
         used = params
@@ -300,7 +323,7 @@ class Campaign:
     def _write_records(self, params: ContactParameters) -> None:
         """The calibrated pairs as an interaction-record file demcal loads back."""
         c = self.config
-        wall, pair = params.interactions(c.material, c.wall_material)
+        wall, pair = params.interactions(load_material(self._material).name, c.wall_material)
         entries = []
         for inter, how in ((wall, "drop, slide and roll sweeps"),
                            (pair, "steepest ascent, CCD and optimisation to the repose angle")):

@@ -76,7 +76,9 @@ class ExecutorConfig(_Section):
 
 
 class CampaignConfig(_Section):
-    """The whole campaign. ``measurements``: a bench-measurement file (default: the
+    """The whole campaign. ``material``: a built-in name, a record file, or
+    ``"measurements"`` (the record derived from the bench measurements: diameter, density,
+    Poisson's ratio, modulus). ``measurements``: a bench-measurement file (default: the
     material's built-in bench data); ``skip``: stages to leave out (their parameters then
     come from the built-in interaction records); ``experiments``: config overrides per
     experiment (drop, slide, roll, repose), e.g. ``repose = {lift_speed_m_s = 0.01}``."""
@@ -97,6 +99,8 @@ class CampaignConfig(_Section):
         bad = [s for s in self.skip if s not in STAGES]
         if bad:
             raise ValueError(f"skip {bad}: allowed {', '.join(STAGES)}")
+        if self.material == "measurements" and not self.measurements:
+            raise ValueError('material = "measurements" needs a measurements file')
         return self
 
     def experiment_config(self, name: str) -> dict[str, Any]:
@@ -138,7 +142,8 @@ def load_campaign(path: str | Path | None) -> CampaignConfig:
 
 TEMPLATE = '''# demcal calibration campaign. Every field is optional; the defaults are the paper's
 # SN29 campaign (Chen et al. 2024). Run: demcal calibrate this.toml --out results/
-material = "soybean_sn29"        # a built-in record name or a material TOML path
+material = "soybean_sn29"        # a built-in name, a material TOML path, or "measurements"
+                                 # (the record derived from the measurements below)
 wall_material = "acrylic"
 # measurements = "my_bench.toml"  # raw bench repeats (see examples/measurements/README.md)
 seed = 0
