@@ -43,10 +43,12 @@ def tables() -> None:
         r = DropTest().run(BASE.model_copy(update={"wall_restitution": e}))
         print(f"| {e:.2f} | {paper:.2f} | {e * e * 250:.2f} | {r.values['rebound_height_mm']:.2f}"
               f" | {r.values['restitution']:.4f} |")
-    for test, field, key, paper, label in (
-            (InclineSlideTest(), "wall_static_friction", "slide_angle_deg", TABLE2, "A2"),
-            (InclineRollTest(), "wall_rolling_friction", "roll_angle_deg", TABLE3, "A3")):
-        print(f"\n| {label} | {key} paper (°) | atan {label} (°) | demcal (°) |")
+    for test, field, key, paper, label, what in (
+            (InclineSlideTest(), "wall_static_friction", "slide_angle_deg", TABLE2, "A2",
+             "slide angle"),
+            (InclineRollTest(), "wall_rolling_friction", "roll_angle_deg", TABLE3, "A3",
+             "roll angle")):
+        print(f"\n| {label} | {what} paper (°) | atan {label} (°) | demcal (°) |")
         print("| --- | --- | --- | --- |")
         for mu, angle in paper.items():
             r = test.run(BASE.model_copy(update={field: mu}))

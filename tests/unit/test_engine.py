@@ -167,3 +167,24 @@ def test_fine_mesh_overflows_the_wall_candidates_with_a_clear_error():
     sim = Simulation(model(), state, [fine], gravity=(0, 0, 0), max_wall_candidates=8)
     with pytest.raises(UnstableSimulationError, match="max_wall_candidates = 8"):
         sim.run(2)
+
+
+def test_compiling_and_cache_loading_processes_give_the_same_bits(tmp_path):
+    """A process that compiles the kernels and one that loads them from numba's cache run
+    the same simulation to the same bits (fast-math contraction once broke this)."""
+    import os
+    import subprocess
+    import sys
+
+    script = (  # a small repose test: walls, rolling friction, hundreds of contacts
+        "import hashlib\n"
+        "from demcal.experiments import ContactParameters, CylinderLiftReposeTest\n"
+        "t = CylinderLiftReposeTest(cylinder_height_mm=40.0, lift_speed_m_s=0.05)\n"
+        "r = t.run(ContactParameters(restitution=0.45, static_friction=0.35,\n"
+        "                            rolling_friction=0.11), seed=406291800)\n"
+        "print(hashlib.sha256(r.arrays['position'].tobytes()).hexdigest())\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache")}
+    root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    out = [subprocess.run([sys.executable, "-c", script], env=env, cwd=root, text=True,
+                          capture_output=True, check=True).stdout.strip() for _ in range(2)]
+    assert out[0] == out[1] and len(out[0]) == 64

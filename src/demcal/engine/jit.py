@@ -11,10 +11,11 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
     numba.config.THREADING_LAYER_PRIORITY = ["omp", "workqueue", "tbb"]
 
 # cache=True: a second process loads the compiled kernels instead of compiling again.
-# fastmath={"contract"}: fused multiply-add allowed (7 % faster on the dense box), no other
-# licence (no reassociation, no reciprocal approximations): the same inputs give the same
-# bits on the same machine.
-JIT_FLAGS = {"cache": True, "fastmath": {"contract"}, "nogil": True}
+# fastmath=False: the same inputs give the same bits on the same machine. Not even FMA
+# contraction: it was 7 % faster on the dense box, but a process that compiled the kernels
+# and one that loaded them from the cache then gave different bits (and different repose
+# piles) for the same run.
+JIT_FLAGS = {"cache": True, "fastmath": False, "nogil": True}
 
 
 def njit(*args, **kwargs):
