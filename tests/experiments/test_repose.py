@@ -22,7 +22,7 @@ def runs():
 
 
 def test_repose_at_the_papers_parameters_is_plausible(runs):
-    """Paper: 22.5 deg on the bench, 22.26 simulated (mean of 5); demcal 23.1 +- 2.2 over 5
+    """Paper: 22.5 deg on the bench, 22.26 simulated (mean of 5); demcal 21.8 +- 3.4 over 5
     seeds (docs/validation.md). One seed: a pile, not a monolayer or a column."""
     r = runs["paper"]
     v = r.values

@@ -50,9 +50,9 @@ class PileNotSettledError(DemcalError):
 
 class ReposeConfig(ExperimentConfig):
     """The paper's set-up. The paper states no lift speed; 0.01 m/s by default: at the
-    paper's final parameters it gives 23.6 +- 2.8 degrees (paper: 22.3 simulated, 22.5 on
-    the bench) in under 20 s; slower lifts raise the angle (29 degrees at 0.005 m/s) and
-    cost proportionally more time (docs/validation.md has the sweep)."""
+    paper's final parameters it gives 21.8 +- 3.4 degrees over 5 seeds (paper: 22.3
+    simulated, 22.5 on the bench) in under 20 s; slower lifts raise the angle (29 degrees
+    at 0.005 m/s) and cost proportionally more time (docs/validation.md has the sweep)."""
 
     cylinder_diameter_mm: Annotated[float, Field(gt=0)] = 40.0
     cylinder_height_mm: Annotated[float, Field(gt=0)] = 120.0
