@@ -124,8 +124,11 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
     proc = _cli(config, out)
     deadline = time.time() + 120
     while time.time() < deadline:
-        if (out / "runs.sqlite").exists() and len(_rows(out)) >= 6:
-            break
+        try:
+            if (out / "runs.sqlite").exists() and len(_rows(out)) >= 6:
+                break
+        except sqlite3.OperationalError:  # the store is not there (or not set up) yet
+            pass
         time.sleep(0.05)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
