@@ -76,6 +76,7 @@ class Campaign:
         self.store = RunStore(self.out / "runs.sqlite")
         self.simulations = 0
         self.reused = 0
+        self._experiments: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ the chain
 
@@ -262,27 +263,31 @@ class Campaign:
         resumed campaign asks for the very same runs."""
         entropy = [self.config.seed, *(ord(ch) for ch in stage), *(hash_key(k) for k in key)]
         seed = int(np.random.SeedSequence(entropy).generate_state(1)[0])
-        config = {**self.config.experiment_config(experiment), "material": self._material}
-        exp = EXPERIMENTS[experiment](config)
-        # the digest is of the parameters the run will use (zeroed ones included)
-        used = params
-        if exp.config.zero_ignored and exp.ignored:
-            used = params.model_copy(update=dict.fromkeys(exp.ignored, 0.0))
+        exp = self._experiment(experiment)
+        used = exp.parameters(params)  # the digest is of what the run will use
         return Task(stage, experiment, exp.config.model_dump(), used.model_dump(), seed,
                     exp.digest(used, seed))
+
+    def _experiment(self, name: str):
+        """The campaign's configured experiment ``name``, built once."""
+        if name not in self._experiments:
+            config = {**self.config.experiment_config(name), "material": self._material}
+            self._experiments[name] = EXPERIMENTS[name](config)
+        return self._experiments[name]
 
     def _simulate(self, stage: str, tasks: list[Task]) -> list[dict[str, Any]]:
         """Results of ``tasks`` in order: stored ones reused, the rest simulated."""
         self.store.set_stage(stage, len(tasks))
         results: dict[str, dict] = {}
-        todo = []
+        todo, queued = [], set()
         for t in tasks:
             run = self.store.get(t.digest)
             if run is not None and run.status == "succeeded":
                 results[t.digest] = run.result
                 self.reused += 1
-            elif t.digest not in {u.digest for u in todo}:
+            elif t.digest not in queued:
                 todo.append(t)
+                queued.add(t.digest)
         done = len(tasks) - len(todo)
         self.progress(stage, done, len(tasks))
         for attempt in (1, 2):

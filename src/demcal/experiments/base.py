@@ -145,6 +145,13 @@ class Experiment(ABC):
         pairs = params.interactions(self.particle.name, self.wall.name)
         return HertzMindlin((self.particle, self.wall), pairs, rolling=self.config.rolling_model)
 
+    def parameters(self, params: ContactParameters) -> ContactParameters:
+        """The parameters a run uses: those the paper zeroes in this test set to 0 (unless
+        ``zero_ignored`` is off)."""
+        if self.config.zero_ignored and self.ignored:
+            return params.model_copy(update=dict.fromkeys(self.ignored, 0.0))
+        return params
+
     def digest(self, params: ContactParameters, seed: int) -> str:
         """SHA-256 of experiment, config, parameters, seed and engine version: a cache key."""
         text = json.dumps({"experiment": self.name, "config": self.config.model_dump(),
@@ -155,9 +162,8 @@ class Experiment(ABC):
     def run(self, params: ContactParameters | None = None, seed: int = 0,
             observers: Sequence[Observer] = ()) -> Result:
         """Run once; ``observers`` (every, fn) watch the simulation (snapshots, logs)."""
-        params = params or ContactParameters.from_records(self.particle.name, self.wall.name)
-        if self.config.zero_ignored and self.ignored:
-            params = params.model_copy(update=dict.fromkeys(self.ignored, 0.0))
+        params = self.parameters(
+            params or ContactParameters.from_records(self.particle.name, self.wall.name))
         if not isinstance(seed, int | np.integer) or seed < 0:
             raise ConfigError(f"seed = {seed!r}: must be an integer >= 0")
         t0 = time.perf_counter()
