@@ -191,11 +191,24 @@ def experiment(
                                             "seeds spawned from --seed.")] = 1,
     as_json: Annotated[bool, typer.Option("--json", help="One JSON object per replicate.")]
     = False,
+    vtk: Annotated[Path | None, typer.Option("--vtk", help="Write ParaView snapshots "
+                                             "(particles.pvd, walls.pvd) and the final pile "
+                                             "(pile.csv) into this folder.")] = None,
+    vtk_every: Annotated[int, typer.Option("--vtk-every", help="Steps between snapshots.")]
+    = 2000,
+    pile_csv: Annotated[Path | None, typer.Option("--pile-csv", help="Write the final "
+                                                  "particle positions (mm) to this CSV.")]
+    = None,
+    calibrated: Annotated[Path | None, typer.Option(
+        "--calibrated", help="Start from a calibrated set (demcal export --to json); "
+        "parameter options override it.")] = None,
 ) -> None:
     """Run a virtual bench test on the SN29 defaults. Further options set contact
     parameters (--e, --A2, --A3, --B1, --B2, --B3 or their field names, e.g.
     --wall-restitution) and config fields (e.g. --lift-speed-m-s 0.01)."""
     from demcal.experiments import EXPERIMENTS, ContactParameters, replicate_seeds
+    from demcal.io.tables import write_pile_csv
+    from demcal.io.vtk import VtkSeries
 
     with _user_errors():
         if name not in EXPERIMENTS:
@@ -207,15 +220,33 @@ def experiment(
             raise ConfigError(f"--replicates {replicates}: must be >= 1")
         if seed < 0:
             raise ConfigError(f"--seed {seed}: must be >= 0")
+        if vtk_every < 1:
+            raise ConfigError(f"--vtk-every {vtk_every}: must be >= 1 step")
         test = cls(config)
-        contact = ContactParameters.from_records(test.particle.name, test.wall.name)
+        if calibrated is not None:
+            from demcal.io.export import CalibratedSet
+
+            contact = CalibratedSet.from_json(calibrated).contact_parameters()
+        else:
+            contact = ContactParameters.from_records(test.particle.name, test.wall.name)
         contact = ContactParameters.of({**contact.model_dump(), **params})
         seeds = [seed] if replicates == 1 else replicate_seeds(seed, replicates)
         results = []
         with _progress(not as_json) as watch:
             for k, s in enumerate(seeds):
-                results.append(test.run(contact, s, observers=[watch(f"{name} {k + 1}/"
-                                                                     f"{len(seeds)}")]))
+                observers = [watch(f"{name} {k + 1}/{len(seeds)}")]
+                folder = None if vtk is None else vtk if len(seeds) == 1 else \
+                    vtk / f"replicate_{k + 1}"
+                if folder is not None:
+                    observers.append((vtk_every, VtkSeries(folder)))
+                result = test.run(contact, s, observers=observers)
+                results.append(result)
+                pos, rad = result.arrays.get("position"), result.arrays.get("radius")
+                if pos is not None and pile_csv is not None:
+                    write_pile_csv(pile_csv if len(seeds) == 1 else pile_csv.with_name(
+                        f"{pile_csv.stem}_{k + 1}{pile_csv.suffix}"), pos, rad)
+                if pos is not None and folder is not None:
+                    write_pile_csv(folder / "pile.csv", pos, rad)
         if as_json:
             typer.echo(json.dumps([r.to_json() for r in results], indent=2))
         else:
@@ -452,6 +483,7 @@ def calibrate(
     workers: Annotated[int | None, typer.Option(help="Worker processes.")] = None,
     init: Annotated[Path | None, typer.Option(help="Write a commented campaign template "
                                               "here and stop.")] = None,
+    report: Annotated[bool, typer.Option(help="Write OUT/report.html at the end.")] = True,
 ) -> None:
     """Run the whole calibration chain; run it again to resume where it stopped."""
     import logging
@@ -486,6 +518,10 @@ def calibrate(
             logger.removeHandler(handler)
             handler.close()
         _print_campaign(results, out)
+        if report:
+            from demcal.report import build_report
+
+            console.print(f"report: {build_report(out)}")
 
 
 @contextmanager
@@ -514,13 +550,141 @@ def _print_campaign(results: dict, out: Path) -> None:
         t.add_row(label, _fmt(v["restitution"]), _fmt(v["static_friction"]),
                   _fmt(v["rolling_friction"]))
     console.print(t)
-    ver = results["verification"]
+    ver = results.get("verification")
     if ver:
         console.print(f"repose verification: {', '.join(f'{a:.2f}' for a in ver['replicates_deg'])}"
                       f" deg; mean {ver['mean_deg']:.2f} against {ver['target_deg']} deg, mean "
                       f"relative error {ver['mean_relative_error_percent']:.2f} %")
     console.print(f"{results['simulations']} simulations ({results['reused_runs']} reused), "
                   f"{results['wall_time_s']:.0f} s; results in {out / 'results.json'}")
+
+
+@app.command("report")
+def report_command(outdir: Annotated[Path, typer.Argument(help="A campaign's output folder "
+                                                          "(finished or still running).")]
+                   ) -> None:
+    """Write OUTDIR/report.html: the calibration as tables and figures, one self-contained
+    page (figures also in OUTDIR/figures as PNG and SVG, tables in OUTDIR/tables as CSV)."""
+    from demcal.report import build_report
+
+    with _user_errors():
+        console.print(f"report: {build_report(outdir)}")
+
+
+@app.command("export")
+def export_command(
+    outdir: Annotated[Path, typer.Argument(help="A campaign's output folder.")],
+    to: Annotated[str, typer.Option("--to", help="liggghts, yade, edem or json.")] = "json",
+    file: Annotated[Path | None, typer.Option("--file", help="Write here (default: "
+                                              "OUTDIR/calibrated.<ext>); - prints it.")]
+    = None,
+) -> None:
+    """The calibrated materials and pairs for another DEM engine (docs/export.md)."""
+    from demcal.io.export import SUFFIX, CalibratedSet
+
+    with _user_errors():
+        text = CalibratedSet.from_campaign(outdir).write(to)
+        if file is not None and str(file) == "-":
+            typer.echo(text, nl=False)
+            return
+        path = file or outdir / f"calibrated{SUFFIX[to]}"
+        try:
+            path.write_text(text)
+        except OSError as err:
+            raise ConfigError(f"--file {path}: cannot write ({err.strerror})") from None
+        console.print(f"{to}: {path}")
+
+
+@app.command()
+def measure(
+    photos: Annotated[list[Path], typer.Argument(help="Side photos of the bench pile (front, "
+                                                 "side, ...).")],
+    plot: Annotated[Path | None, typer.Option("--plot", help="Write the photos with their "
+                                              "outline and flank lines to this PNG.")] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="JSON: one object per photo, the "
+                                          "mean and spread.")] = False,
+    threshold: Annotated[float | None, typer.Option(help="Gray level (0-1) separating pile "
+                                                    "and background; default Otsu.")] = None,
+    pile: Annotated[str, typer.Option(help="auto, darker or lighter than the "
+                                      "background.")] = "auto",
+    band: Annotated[str, typer.Option(help="Heights fitted, as fractions of the pile "
+                                      "height: LOW:HIGH.")] = "0.2:0.8",
+    horizontal: Annotated[str | None, typer.Option(
+        help="Two pixel points on the plate's edge, X0,Y0,X1,Y1: corrects the camera "
+        "roll.")] = None,
+    mm_per_px: Annotated[float | None, typer.Option(help="Pixel scale, for the pile's "
+                                                    "height and width in mm.")] = None,
+) -> None:
+    """The repose angle from photos, as the paper measures its piles: one line per photo,
+    then the mean and spread over the photos (the paper averages front and side views)."""
+    from demcal.imaging import PhotoError, diagnostic_figure, measure_repose_photo
+
+    with _user_errors():
+        lo_hi = _numbers(band, ":", 2, "--band")
+        edge = None if horizontal is None else _numbers(horizontal, ",", 4, "--horizontal")
+        edge = None if edge is None else (edge[:2], edge[2:])
+        if pile not in ("auto", "darker", "lighter"):
+            raise ConfigError(f"--pile {pile!r}: allowed auto, darker, lighter")
+    rows, measured = [], []
+    for path in photos:
+        try:
+            r = measure_repose_photo(path, threshold=threshold, pile=pile, band=tuple(lo_hi),
+                                     horizontal=edge, mm_per_px=mm_per_px)
+        except PhotoError as err:
+            rows.append({"file": str(path), "error": str(err)})
+            continue
+        measured.append((path, r))
+        row = {"file": str(path), "left_deg": r.left_deg, "right_deg": r.right_deg,
+               "angle_deg": r.angle_deg, "roll_deg": r.roll_deg}
+        if mm_per_px is not None:
+            row.update(height_mm=r.height_mm, base_width_mm=r.base_width_mm)
+        rows.append(row)
+    angles = [r.angle_deg for _, r in measured]
+    summary = {"n": len(angles), "mean_deg": float(np.mean(angles)) if angles else None,
+               "std_deg": float(np.std(angles, ddof=1)) if len(angles) > 1 else None}
+    if plot is not None and measured:
+        _photo_figure(measured, diagnostic_figure).savefig(plot, dpi=100)
+    if as_json:
+        typer.echo(json.dumps({"photos": rows, **summary}, indent=2))
+    else:
+        for row in rows:
+            if "error" in row:
+                typer.echo(f"{row['file']}: error: {row['error']}", err=True)
+            else:
+                typer.echo(f"{row['file']}: left {row['left_deg']:.2f}, right "
+                           f"{row['right_deg']:.2f}, angle {row['angle_deg']:.2f} deg")
+        if angles:
+            spread = "" if summary["std_deg"] is None else f" ± {summary['std_deg']:.2f}"
+            typer.echo(f"mean {summary['mean_deg']:.2f}{spread} deg over {len(angles)} "
+                       f"photo{'s' if len(angles) > 1 else ''}")
+    if len(measured) < len(photos):
+        raise typer.Exit(code=2)
+
+
+def _numbers(text: str, sep: str, count: int, option: str) -> list[float]:
+    try:
+        values = [float(v) for v in text.split(sep)]
+    except ValueError:
+        values = []
+    if len(values) != count:
+        raise ConfigError(f"{option} {text!r}: expected {count} numbers separated by '{sep}'")
+    return values
+
+
+def _photo_figure(measured, draw):
+    """The photos' diagnostic panels side by side (one figure)."""
+    from matplotlib.figure import Figure
+
+    from demcal.imaging.photo import load_image
+
+    fig = Figure(figsize=(6.0 * min(len(measured), 3), 4.5 * -(-len(measured) // 3)),
+                 layout="constrained")
+    axes = fig.subplots(-(-len(measured) // 3), min(len(measured), 3), squeeze=False).ravel()
+    for ax, (path, r) in zip(axes, measured, strict=False):
+        draw(load_image(path), r, path.name, ax=ax)
+    for ax in axes[len(measured):]:
+        ax.set_axis_off()
+    return fig
 
 
 @app.command()

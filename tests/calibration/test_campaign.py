@@ -4,6 +4,7 @@ campaigns on one store, and invalid configs."""
 import json
 import os
 import re
+import shutil
 import signal
 import sqlite3
 import subprocess
@@ -13,45 +14,11 @@ from pathlib import Path
 
 import pytest
 
-from demcal.calibration import Campaign, CampaignConfig, load_campaign, make_executor
+from demcal.calibration import CampaignConfig, load_campaign
 from demcal.errors import ConfigError
 from demcal.io.tables import read_toml
 from demcal.materials import Interaction
-
-TINY = """
-seed = 1
-{skip}
-[wall]
-restitution = {{start = 0.40, stop = 0.60, step = 0.0666666666667, replicates = 1}}
-static_friction = {{start = 0.40, stop = 0.55, step = 0.05, replicates = 1}}
-rolling_friction = {{start = 0.02, stop = 0.05, step = 0.01, replicates = 2}}
-verification_replicates = 1
-[particle]
-levels = 5
-ccd = "face"
-center_points = 2
-verification_replicates = 1
-[experiments]
-slide = {{start_angle_deg = 18.0, tilt_rate_deg_s = 4.0}}
-roll = {{tilt_rate_deg_s = 2.0}}
-repose = {{cylinder_height_mm = 40.0, lift_speed_m_s = 0.05}}
-"""
-WALL_RUNS = 4 + 1 + 4 + 1 + 4 * 2 + 1  # sweeps and verifications of the wall stages
-
-
-def _config(tmp_path, wall_only=True) -> Path:
-    path = tmp_path / "tiny.toml"
-    path.write_text(TINY.format(skip='skip = ["particle"]' if wall_only else ""))
-    return path
-
-
-def _run(config_path, out, kind="serial", workers=None):
-    cfg = load_campaign(config_path)
-    pool = make_executor(kind, workers)
-    try:
-        return Campaign(cfg, out, pool).run()
-    finally:
-        pool.close()
+from tests.campaign_cases import TINY, WALL_RUNS, run_campaign, tiny_config
 
 
 def _rows(out) -> list[tuple]:
@@ -59,9 +26,11 @@ def _rows(out) -> list[tuple]:
         return db.execute("SELECT digest, status FROM runs").fetchall()
 
 
-def test_whole_chain_end_to_end_and_resumed(tmp_path):
+def test_whole_chain_end_to_end_and_resumed(tiny_chain, tmp_path):
     out = tmp_path / "out"
-    results = _run(_config(tmp_path, wall_only=False), out)
+    shutil.copytree(tiny_chain, out)
+    results = json.loads((out / "results.json").read_text())
+    assert results["complete"] and results["executor"] == "serial"
     for key in ("restitution", "static_friction", "rolling_friction"):
         assert 0 < results["particle_wall"][key] and 0 < results["particle_particle"][key]
     v = results["verification"]
@@ -80,22 +49,28 @@ def test_whole_chain_end_to_end_and_resumed(tmp_path):
     pairs = [Interaction.model_validate(r) for r in records]
     assert {p.materials for p in pairs} == {("acrylic", "soybean_sn29"),
                                             ("soybean_sn29", "soybean_sn29")}
-    again = _run(_config(tmp_path, wall_only=False), out)
+    again = run_campaign(tiny_config(tmp_path, wall_only=False), out)
     assert again["simulations"] == 0 and again["reused_runs"] == results["simulations"]
     assert again["particle_particle"] == results["particle_particle"]
+    # every repose run kept its final pile, for the report
+    repose = [d for d, in sqlite3.connect(out / "runs.sqlite").execute(
+        "SELECT digest FROM runs WHERE experiment = 'repose'")]
+    assert len(repose) == 5 + 16 + 1
+    assert all((out / "arrays" / f"{d}.npz").is_file() for d in repose)
 
 
-def test_the_whole_chain_on_worker_processes_matches_serial(tmp_path):
+def test_the_whole_chain_on_worker_processes_matches_serial(tiny_chain, tmp_path):
     """Same seeds, same runs: the pool's campaign is the serial one, bit for bit."""
-    serial = _run(_config(tmp_path, wall_only=False), tmp_path / "serial")
-    pool = _run(_config(tmp_path, wall_only=False), tmp_path / "pool", "processes", workers=2)
+    serial = json.loads((tiny_chain / "results.json").read_text())
+    pool = run_campaign(tiny_config(tmp_path, wall_only=False), tmp_path / "pool", "processes",
+                        workers=2)
     for key in ("particle_wall", "particle_particle", "verification"):
         assert pool[key] == serial[key]
 
 
 def test_a_local_dask_cluster_of_two_workers_matches_serial(tmp_path):
-    serial = _run(_config(tmp_path), tmp_path / "serial")
-    dask = _run(_config(tmp_path), tmp_path / "dask", "dask", workers=2)
+    serial = run_campaign(tiny_config(tmp_path), tmp_path / "serial")
+    dask = run_campaign(tiny_config(tmp_path), tmp_path / "dask", "dask", workers=2)
     assert dask["particle_wall"] == serial["particle_wall"]
     assert dask["simulations"] == serial["simulations"] == WALL_RUNS
 
@@ -106,7 +81,7 @@ def test_a_material_derived_from_bench_measurements(tmp_path):
     bench = root / "examples" / "measurements" / "my_soybean.toml"
     path.write_text(f'material = "measurements"\nmeasurements = "{bench}"\n'
                     + TINY.format(skip='skip = ["particle"]'))
-    results = _run(path, tmp_path / "out")
+    results = run_campaign(path, tmp_path / "out")
     assert (tmp_path / "out" / "material.toml").exists()
     assert results["simulations"] == WALL_RUNS
     assert 0.3 < results["particle_wall"]["restitution"] < 0.7
@@ -120,7 +95,7 @@ def _cli(config, out) -> subprocess.Popen:
 
 def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
     out = tmp_path / "out"
-    config = _config(tmp_path)
+    config = tiny_config(tmp_path)
     proc = _cli(config, out)
     deadline = time.time() + 120
     while time.time() < deadline:
@@ -134,7 +109,7 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
     proc.wait()
     before = {d for d, s in _rows(out) if s == "succeeded"}
     assert 6 <= len(before) < WALL_RUNS, "killed too late to test a resume"
-    results = _run(config, out)
+    results = run_campaign(config, out)
     after = _rows(out)
     assert len(after) == len({d for d, _ in after}) == WALL_RUNS
     assert results["simulations"] == WALL_RUNS - len(before)
@@ -143,14 +118,14 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
 
 def test_two_campaigns_on_one_store(tmp_path):
     out = tmp_path / "shared"
-    config = _config(tmp_path)
+    config = tiny_config(tmp_path)
     procs = [_cli(config, out) for _ in range(2)]
     for p in procs:
         assert p.wait(timeout=300) == 0, p.stderr.read()
     rows = _rows(out)
     assert len(rows) == WALL_RUNS and all(s == "succeeded" for _, s in rows)
     results = json.loads((out / "results.json").read_text())
-    assert results["particle_wall"] == _run(config, tmp_path / "alone")["particle_wall"]
+    assert results["particle_wall"] == run_campaign(config, tmp_path / "alone")["particle_wall"]
 
 
 @pytest.mark.parametrize(("text", "message"), [
@@ -185,3 +160,26 @@ def test_cli_init_writes_a_valid_template_and_bad_config_exits_2(tmp_path):
     assert result.exit_code == 2 and "seed" in result.output and "Traceback" not in result.output
     result = runner.invoke(app, ["status", str(tmp_path / "nowhere")])
     assert result.exit_code == 2 and "not a campaign folder" in result.output
+
+
+def test_the_bench_repose_angle_from_photos(tmp_path):
+    import imageio.v3 as iio
+    from skimage.util import img_as_ubyte
+
+    from tests.imaging.synthetic import heap_photo
+
+    photos = []
+    for k, angle in enumerate((21.0, 23.0)):
+        photos.append(tmp_path / f"p{k}.png")
+        iio.imwrite(photos[-1], img_as_ubyte(heap_photo(angle, seed=k)[0]))
+    skip = ('skip = ["wall_restitution", "wall_static_friction", "wall_rolling_friction", '
+            '"particle"]')
+    path = tmp_path / "photos.toml"
+    path.write_text(f"{skip}\n[targets]\nrepose_photos = {[str(p) for p in photos]!r}\n"
+                    .replace("'", '"'))
+    results = run_campaign(path, tmp_path / "out")
+    assert results["targets"]["repose_angle_deg"] == pytest.approx(22.0, abs=0.3)
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[targets]\nrepose_angle_deg = 22.5\nrepose_photos = ["a.jpg"]\n')
+    with pytest.raises(ConfigError, match="repose_angle_deg or repose_photos, not both"):
+        load_campaign(bad)

@@ -54,3 +54,10 @@ def test_the_pile_axis_may_be_off_centre():
 def test_no_particles_is_an_error():
     with pytest.raises(ValueError, match="no particles"):
         repose_angle(np.zeros((0, 3)), 0.001)
+
+
+def test_each_flank_line_gives_its_angle():
+    measured = repose_angle(*cone(30.0, seed=5))
+    for name, (intercept, slope) in measured.lines.items():
+        assert math.degrees(math.atan(-slope)) == pytest.approx(measured.by_direction[name])
+        assert 0 < intercept <= measured.height + D

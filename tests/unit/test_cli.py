@@ -6,6 +6,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
@@ -106,11 +107,84 @@ def test_experiment_table_and_config_options():
     (["experiment", "drop", "--colour", "red"], "option --colour: unknown for drop"),
     (["experiment", "drop", "--release-height-mm", "-3"], "release_height_mm = '-3'"),
     (["experiment", "drop", "--replicates", "0"], "--replicates 0: must be >= 1"),
+    (["experiment", "drop", "--vtk-every", "0"], "--vtk-every 0: must be >= 1 step"),
+    (["report", "/nonexistent/campaign"], "/nonexistent/campaign: no results.json"),
+    (["export", "/nonexistent/campaign"], "/nonexistent/campaign: no results.json"),
 ])
 def test_experiment_bad_input_is_one_line_and_exit_2(args, message):
     result = runner.invoke(app, args)
     assert result.exit_code == 2
     assert message in result.output and "Traceback" not in result.output
+
+
+def test_experiment_vtk_writes_the_series_and_the_pile(tmp_path):
+    import meshio
+
+    from demcal.io.tables import read_csv_columns
+    from demcal.io.vtk import read_pvd
+
+    result = runner.invoke(app, ["experiment", "repose", "--cylinder-height-mm", "30",
+                                 "--lift-speed-m-s", "0.1", "--vtk", str(tmp_path / "vtk"),
+                                 "--vtk-every", "5000", "--pile-csv", str(tmp_path / "p.csv"),
+                                 "--json"])
+    assert result.exit_code == 0, result.output
+    frames = read_pvd(tmp_path / "vtk" / "particles.pvd")
+    assert len(frames) >= 5 and len(read_pvd(tmp_path / "vtk" / "walls.pvd")) == len(frames)
+    assert (tmp_path / "p.csv").read_text() == (tmp_path / "vtk" / "pile.csv").read_text()
+    pile = read_csv_columns(tmp_path / "p.csv")
+    assert pile["x_mm"].size == json.loads(result.stdout)[0]["n_on_plate"]
+    assert np.all(pile["radius_mm"] > 3.0)
+    last = meshio.read(frames[-1][1])
+    assert last.points.shape[1] == 3 and "radius" in last.point_data
+
+
+def test_export_prints_or_writes_each_format(tiny_chain, tmp_path):
+    out = tmp_path / "out"
+    shutil.copytree(tiny_chain, out)
+    for fmt, name in (("liggghts", "calibrated.liggghts"), ("yade", "calibrated.py"),
+                      ("edem", "calibrated.csv"), ("json", "calibrated.json")):
+        result = runner.invoke(app, ["export", str(out), "--to", fmt])
+        assert result.exit_code == 0, result.output
+        assert (out / name).stat().st_size > 200
+    result = runner.invoke(app, ["export", str(out), "--to", "json", "--file", "-"])
+    assert json.loads(result.stdout)["format"] == "demcal-calibration"
+    set_path = tmp_path / "set.json"
+    set_path.write_text(result.stdout)
+    result = runner.invoke(app, ["experiment", "drop", "--calibrated", str(set_path),
+                                 "--json"])
+    e = json.loads((out / "results.json").read_text())["particle_wall"]["restitution"]
+    assert json.loads(result.stdout)[0]["params"]["wall_restitution"] == e
+    result = runner.invoke(app, ["export", str(out), "--to", "abaqus"])
+    assert result.exit_code == 2 and "allowed liggghts, yade, edem, json" in result.output
+
+
+def test_measure_photos_one_line_each_a_bad_file_does_not_stop_the_others(tmp_path):
+    import imageio.v3 as iio
+    from skimage.util import img_as_ubyte
+
+    from tests.imaging.synthetic import heap_photo
+
+    paths = []
+    for k, angle in enumerate((24.0, 26.0)):
+        image, _ = heap_photo(angle, seed=k)
+        paths.append(tmp_path / f"view{k}.png")
+        iio.imwrite(paths[-1], img_as_ubyte(image))
+    bad = tmp_path / "bad.png"
+    bad.write_text("no")
+    args = ["measure", str(paths[0]), str(bad), str(paths[1])]
+    result = runner.invoke(app, [*args, "--json", "--plot", str(tmp_path / "d.png")])
+    assert result.exit_code == 2  # one photo failed
+    data = json.loads(result.stdout)
+    assert [p["file"] for p in data["photos"]] == [str(p) for p in (paths[0], bad, paths[1])]
+    assert "not an image" in data["photos"][1]["error"]
+    assert data["n"] == 2 and data["mean_deg"] == pytest.approx(25.0, abs=0.4)
+    assert data["std_deg"] == pytest.approx(np.std([24, 26], ddof=1), abs=0.4)
+    assert (tmp_path / "d.png").stat().st_size > 20_000
+    result = runner.invoke(app, ["measure", str(paths[0])])
+    assert result.exit_code == 0 and "angle 24." in result.stdout
+    assert "mean 24." in result.stdout
+    result = runner.invoke(app, ["measure", str(paths[0]), "--band", "0.3"])
+    assert result.exit_code == 2 and "--band '0.3': expected 2 numbers" in result.output
 
 
 ROOT_DIR = Path(__file__).resolve().parents[2]

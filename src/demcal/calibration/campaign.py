@@ -81,7 +81,7 @@ class Campaign:
     # ------------------------------------------------------------------ the chain
 
     def run(self) -> dict[str, Any]:
-        t0 = time.perf_counter()
+        self._t0 = time.perf_counter()
         c = self.config
         measurements = load_measurements(c.measurements) if c.measurements else \
             builtin_measurements(c.material)
@@ -96,38 +96,49 @@ class Campaign:
             params = ContactParameters()
             log.info("no built-in interaction records for %s: starting values %s", name,
                      params.model_dump())
-        wall_out: dict[str, Any] = {}
+        self._results = {
+            "complete": False, "material": c.material, "wall_material": c.wall_material,
+            "targets": targets, "stages": {}, "executor": self.executor.name,
+            "engine_version": demcal.__version__, "config": c.model_dump(mode="json"),
+        }
         for stage, (experiment, name, key) in WALL_STAGES.items():
             if stage in c.skip:
-                wall_out[stage] = {"skipped": True, "value": getattr(params, name)}
+                self._stage_done(stage, {"skipped": True, "value": getattr(params, name)},
+                                 params)
                 continue
             value, report = self._wall_stage(stage, experiment, name, key, targets[key], params)
             params = params.model_copy(update={name: value})
-            wall_out[stage] = report
+            self._stage_done(stage, report, params)
         particle_out: dict[str, Any] = {"skipped": True}
-        verification: dict[str, Any] = {}
         if "particle" not in c.skip:
             params, particle_out, verification = self._particle_stage(
                 targets["repose_angle_deg"], params)
-        results = {
-            "material": c.material, "wall_material": c.wall_material,
-            "particle_wall": {"restitution": params.wall_restitution,
-                              "static_friction": params.wall_static_friction,
-                              "rolling_friction": params.wall_rolling_friction},
-            "particle_particle": {"restitution": params.restitution,
-                                  "static_friction": params.static_friction,
-                                  "rolling_friction": params.rolling_friction},
-            "verification": verification,
-            "targets": targets, "stages": {**wall_out, "particle": particle_out},
-            "simulations": self.simulations, "reused_runs": self.reused,
-            "wall_time_s": time.perf_counter() - t0, "engine_version": demcal.__version__,
-            "config": c.model_dump(mode="json"),
-        }
-        (self.out / "results.json").write_text(json.dumps(results, indent=2))
+            self._results["verification"] = verification
+        self._results["complete"] = True
+        self._stage_done("particle", particle_out, params)
         self._write_records(params)
         log.info("campaign done: %d simulations (%d reused), %.0f s", self.simulations,
-                 self.reused, results["wall_time_s"])
-        return results
+                 self.reused, self._results["wall_time_s"])
+        return self._results
+
+    def _stage_done(self, stage: str, report: dict[str, Any], params: ContactParameters
+                    ) -> None:
+        """Record a finished stage and rewrite results.json: a campaign still running (or
+        killed) leaves the stages done so far, ``complete`` false, for the report."""
+        r = self._results
+        r["stages"][stage] = report
+        r["particle_wall"] = {"restitution": params.wall_restitution,
+                              "static_friction": params.wall_static_friction,
+                              "rolling_friction": params.wall_rolling_friction}
+        r["particle_particle"] = {"restitution": params.restitution,
+                                  "static_friction": params.static_friction,
+                                  "rolling_friction": params.rolling_friction}
+        r.update(simulations=self.simulations, reused_runs=self.reused,
+                 wall_time_s=time.perf_counter() - self._t0)
+        path = self.out / "results.json"
+        tmp = path.with_suffix(".json.tmp")
+        tmp.write_text(json.dumps(r, indent=2))
+        tmp.replace(path)  # atomic: a reader never sees half a file
 
     def _material_record(self, props) -> str:
         """The material to simulate: the config's name or file, or (``material =
@@ -148,8 +159,8 @@ class Campaign:
             "slide_angle_deg": t.slide_angle_deg or _scaled(mean.get("slide_angle"),
                                                             180 / math.pi),
             "roll_angle_deg": t.roll_angle_deg or _scaled(mean.get("roll_angle"), 180 / math.pi),
-            "repose_angle_deg": t.repose_angle_deg or _scaled(mean.get("repose_angle"),
-                                                              180 / math.pi),
+            "repose_angle_deg": t.repose_angle_deg or self._photo_angle() or _scaled(
+                mean.get("repose_angle"), 180 / math.pi),
         }
         needed = {"rebound_height_mm": "wall_restitution", "slide_angle_deg":
                   "wall_static_friction", "roll_angle_deg": "wall_rolling_friction",
@@ -159,6 +170,25 @@ class Campaign:
             raise DemcalError(f"campaign: no target for {', '.join(missing)}: give it under "
                               "[targets] or add the bench test to the measurements")
         return out
+
+    def _photo_angle(self) -> float | None:
+        """The bench repose angle as the mean over the config's photos (each measured like
+        the paper's front and side views); a photo that cannot be measured stops the
+        campaign with its error."""
+        t = self.config.targets
+        if not t.repose_photos:
+            return None
+        from demcal.imaging import PhotoError, measure_repose_photo
+
+        angles = []
+        for path in t.repose_photos:
+            try:
+                angles.append(measure_repose_photo(path, pile=t.repose_photo_pile).angle_deg)
+            except PhotoError as err:
+                raise CampaignError(f"targets.repose_photos: {err}") from None
+        log.info("bench repose angle from %d photos: %s -> %.3f deg", len(angles),
+                 ", ".join(f"{a:.2f}" for a in angles), np.mean(angles))
+        return float(np.mean(angles))
 
     def _wall_stage(self, stage, experiment, name, key, target, params):
         sw = getattr(self.config.wall, name.removeprefix("wall_"))
@@ -186,7 +216,9 @@ class Campaign:
                  stage, name, found, curve.equation(name), curve.r2_adj, key,
                  np.mean(verified), error)
         return found, {"value": found, "levels": levels.tolist(), "means": means.tolist(),
-                       "curve": curve.coefficients.tolist(), "r2": curve.r2,
+                       "replicates": values.tolist(), "response": key,
+                       "curve": curve.coefficients.tolist(), "equation": curve.equation(name),
+                       "r2": curve.r2,
                        "r2_adj": curve.r2_adj, "target": target, "verification": verified,
                        "verification_error_percent": error}
 
@@ -202,6 +234,8 @@ class Campaign:
                      for row, a in zip(path.actual, climb, strict=True)])
         log.info("particle_ascent: best level %d of %d; CCD levels %s", best + 1, p.levels,
                  [(f.name, f.low, f.high) for f in factors])
+        ascent = {"levels": path.actual.tolist(), "angles_deg": climb, "best_level": best + 1}
+        self._stage_done("particle", {"ascent": ascent, "complete": False}, params)
         ccd = central_composite(factors, p.ccd, p.center_points)
         angles = self._repose(ccd, params, "particle_ccd", p.design_replicates)
         actual = ccd.actual
@@ -221,31 +255,36 @@ class Campaign:
         solutions = optimise([surface], [Goal("target", span[0], span[1], target=target)],
                              [(-alpha, alpha)] * len(names), seed=self.config.seed)
         best_point = solutions[0]
+        ranked = [{"actual": sol.actual, "coded": sol.coded.tolist(),
+                   "predicted_deg": sol.responses[0], "desirability": sol.desirability,
+                   "distance_to_centre": sol.distance_to_centre} for sol in solutions[:10]]
         found = {n: float(best_point.actual[n]) for n in names}
         params = params.model_copy(update=found)
         check = [self._task("particle_verification", "repose", params, ("verify", r))
                  for r in range(p.verification_replicates)]
-        verified = [r["repose_angle_deg"] for r in self._simulate("particle_verification",
-                                                                   check)]
+        verified = [r[self._angle_key] for r in self._simulate("particle_verification",
+                                                                check)]
         rel = [100 * abs(a - target) / target for a in verified]
         verification = {"target_deg": target, "replicates_deg": verified,
                         "mean_deg": float(np.mean(verified)),
                         "mean_relative_error_percent": float(np.mean(rel)),
-                        "predicted_deg": best_point.responses[0]}
+                        "predicted_deg": best_point.responses[0],
+                        "digests": [t.digest for t in check]}
         self._table("particle_verification.csv", ["replicate", "repose_angle_deg",
                                                   "relative_error_percent"],
                     [[i + 1, a, e] for i, (a, e) in enumerate(zip(verified, rel, strict=True))])
         log.info("particle: optimum %s (model %.3f deg); verified %.3f deg, mean relative "
                  "error %.2f %%", found, best_point.responses[0], verification["mean_deg"],
                  verification["mean_relative_error_percent"])
-        report = {"ascent": {"levels": path.actual.tolist(), "angles_deg": climb,
-                             "best_level": best + 1},
+        report = {"ascent": ascent,
                   "ccd": {"factors": {f.name: [f.low, f.high] for f in factors},
-                          "angles_deg": angles},
+                          "kind": ccd.kind, "coded": ccd.coded.tolist(),
+                          "actual": actual.tolist(), "angles_deg": angles},
                   "anova": rows, "fit": surface.anova.fit,
                   "coefficients_coded": surface.coefficients_coded(),
                   "coefficients_actual": surface.coefficients_actual(),
-                  "equation_actual": surface.equation(), "optimum": found}
+                  "equation_actual": surface.equation(), "optimum": found,
+                  "solutions": ranked}
         return params, report, verification
 
     def _repose(self, design: Design, params, stage, replicates) -> list[float]:
@@ -253,8 +292,14 @@ class Campaign:
         tasks = [self._task(stage, "repose", params.model_copy(update=dict(zip(
             names, map(float, row), strict=True))), (i, r))
                  for i, row in enumerate(design.actual) for r in range(replicates)]
-        angles = np.array([r["repose_angle_deg"] for r in self._simulate(stage, tasks)])
+        angles = np.array([r[self._angle_key] for r in self._simulate(stage, tasks)])
         return angles.reshape(design.runs, replicates).mean(axis=1).tolist()
+
+    @property
+    def _angle_key(self) -> str:
+        """The simulated repose angle the particle stage calibrates to."""
+        return ("repose_angle_image_deg" if self.config.particle.angle_method == "photo"
+                else "repose_angle_deg")
 
     # ------------------------------------------------------------------ runs
 
@@ -292,7 +337,10 @@ class Campaign:
         self.progress(stage, done, len(tasks))
         for attempt in (1, 2):
             failed = []
-            for task, (result, wall, error) in self.executor.map(todo):
+            for task, (result, wall, error, arrays) in self.executor.map(todo):
+                if arrays:  # before the row: a stored run always has its arrays
+                    (self.out / "arrays").mkdir(exist_ok=True)
+                    np.savez_compressed(self.out / "arrays" / f"{task.digest}.npz", **arrays)
                 self.store.record(task.digest, task.experiment, stage, task.params, task.seed,
                                   task.config, demcal.__version__, result, wall, error)
                 if error is None:

@@ -58,6 +58,9 @@ class ParticleConfig(_Section):
     center_points: Annotated[int, Field(ge=1, le=20)] = 6
     design_replicates: Replicates = 1
     verification_replicates: Replicates = 5
+    # the simulated angle calibrated to: the slab method (the paper's) or the photo method
+    # on silhouettes, as a bench angle measured from photos is (docs/validation.md)
+    angle_method: Literal["slab", "photo"] = "slab"
 
 
 class Targets(_Section):
@@ -67,6 +70,16 @@ class Targets(_Section):
     slide_angle_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
     roll_angle_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
     repose_angle_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+    repose_photos: list[str] | None = None  # side photos of the bench pile, measured instead
+    repose_photo_pile: Literal["auto", "darker", "lighter"] = "auto"
+
+    @model_validator(mode="after")
+    def _one_repose_target(self) -> Targets:
+        if self.repose_photos is not None and self.repose_angle_deg is not None:
+            raise ValueError("give repose_angle_deg or repose_photos, not both")
+        if self.repose_photos is not None and not self.repose_photos:
+            raise ValueError("repose_photos = []: give at least one photo")
+        return self
 
 
 class ExecutorConfig(_Section):
@@ -104,7 +117,9 @@ class CampaignConfig(_Section):
         return self
 
     def experiment_config(self, name: str) -> dict[str, Any]:
-        return {"material": self.material, "wall_material": self.wall_material,
+        extra = {"image_method": True} if (name == "repose" and
+                                           self.particle.angle_method == "photo") else {}
+        return {"material": self.material, "wall_material": self.wall_material, **extra,
                 **self.experiments.get(name, {})}
 
     def quick(self) -> CampaignConfig:
@@ -155,6 +170,8 @@ skip = []                        # any of: wall_restitution, wall_static_frictio
 # slide_angle_deg = 26.397
 # roll_angle_deg = 2.375
 repose_angle_deg = 22.5
+# repose_photos = ["front.jpg", "side.jpg"]   # instead: measured from the bench photos
+#                                               (demcal measure shows what it sees)
 
 [wall]                           # particle-wall sweeps (paper Tables 1-3)
 restitution = {start = 0.40, stop = 0.60, step = 0.05, replicates = 3}
@@ -171,6 +188,7 @@ ascent_replicates = 1
 ccd = "rotatable"                # rotatable, face or inscribed
 center_points = 6
 design_replicates = 1
+angle_method = "slab"            # or "photo": silhouettes measured like bench photos
 verification_replicates = 5
 
 [experiments]                    # settings of each virtual bench test

@@ -15,6 +15,8 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from demcal.errors import ConfigError, DemcalError
 
 
@@ -30,7 +32,8 @@ class Task:
     digest: str
 
 
-Outcome = tuple[dict[str, Any] | None, float, str | None]  # (result, wall s, error text)
+# (result, wall s, error text, the result's arrays: e.g. the final pile of a repose test)
+Outcome = tuple[dict[str, Any] | None, float, str | None, dict[str, np.ndarray]]
 
 
 def run_task(task: Task) -> Outcome:
@@ -41,12 +44,12 @@ def run_task(task: Task) -> Outcome:
     try:
         experiment = EXPERIMENTS[task.experiment](task.config)
         result = experiment.run(ContactParameters(**task.params), task.seed)
-        return result.to_json(), time.perf_counter() - t0, None
+        return result.to_json(), time.perf_counter() - t0, None, result.arrays
     except DemcalError as err:
-        return None, time.perf_counter() - t0, f"{type(err).__name__}: {err}"
+        return None, time.perf_counter() - t0, f"{type(err).__name__}: {err}", {}
     except Exception as err:  # a worker reports, the campaign decides
         last = traceback.format_exception(err)[-2].strip().splitlines()[0]
-        return None, time.perf_counter() - t0, f"{type(err).__name__}: {err} ({last})"
+        return None, time.perf_counter() - t0, f"{type(err).__name__}: {err} ({last})", {}
 
 
 class Executor(ABC):

@@ -331,6 +331,12 @@ class Simulation:
         """Mean number of particle-particle contacts per sphere."""
         return 2.0 * self.contacts() / self.state.n if self.state.n else 0.0
 
+    def wall_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The wall elements where they are now: (kinds, geometry rows, wall index), copies
+        (``demcal.engine.kernels`` documents the rows)."""
+        kind, geom, _, _, group = self._walls[:5]
+        return kind.copy(), geom.copy(), group.copy()
+
     def wall_force(self, wall: int) -> np.ndarray:
         """Force [N] the particles exert on ``walls[wall]`` at the latest step."""
         return self._wall_book[6][wall].copy()

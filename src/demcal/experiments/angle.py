@@ -39,13 +39,15 @@ MIN_FLANK_BINS = 3
 
 @dataclass(frozen=True)
 class ReposeAngle:
-    """Angles in degrees; ``profiles[d]`` = (bin centres, tops, flank mask) of direction d."""
+    """Angles in degrees; ``profiles[d]`` = (bin centres, tops, flank mask) of direction d,
+    ``lines[d]`` = (intercept [m], slope) of its flank line top = a + slope r, or None."""
 
     by_direction: dict[str, float]
     mean: float
     std: float
     height: float  # pile height H [m]: the highest sphere top
     profiles: dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+    lines: dict[str, tuple[float, float] | None]
 
 
 def repose_angle(position, radius, axis=(0.0, 0.0), plate_z: float = 0.0,
@@ -66,7 +68,7 @@ def repose_angle(position, radius, axis=(0.0, 0.0), plate_z: float = 0.0,
     top = pos[:, 2] + rad - plate_z
     height = float(top.max())
     rel = pos[:, :2] - np.asarray(axis, dtype=float)
-    angles, profiles = {}, {}
+    angles, profiles, lines = {}, {}, {}
     for name, (ux, uy) in DIRECTIONS.items():
         r = rel[:, 0] * ux + rel[:, 1] * uy
         off = -rel[:, 0] * uy + rel[:, 1] * ux
@@ -74,14 +76,15 @@ def repose_angle(position, radius, axis=(0.0, 0.0), plate_z: float = 0.0,
         centres, tops = _profile(r[pick], top[pick], width)
         flank = _flank(tops, height, cap, toe)
         profiles[name] = (centres, tops, flank)
+        lines[name] = None
+        angles[name] = 0.0
         if flank.sum() >= MIN_FLANK_BINS:
-            slope = np.polyfit(centres[flank], tops[flank], 1)[0]
+            slope, intercept = np.polyfit(centres[flank], tops[flank], 1)
+            lines[name] = (float(intercept), float(slope))
             angles[name] = math.degrees(math.atan(max(-slope, 0.0)))
-        else:
-            angles[name] = 0.0
     values = np.array(list(angles.values()))
     return ReposeAngle(angles, float(values.mean()), float(values.std(ddof=1)), height,
-                       profiles)
+                       profiles, lines)
 
 
 def _profile(r: np.ndarray, top: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:

@@ -13,7 +13,9 @@ acrylic plate, 22.5 degrees on the bench).
 3. Settle: until the kinetic energy per particle falls below ``settle_energy_j``, checked
    every 0.01 s; after ``settle_cap_s`` without that, ``PileNotSettledError`` (carrying the
    positions) rather than a measurement of a moving pile.
-4. Measure: ``demcal.experiments.angle.repose_angle`` from x, y, -x and -y.
+4. Measure: ``demcal.experiments.angle.repose_angle`` from x, y, -x and -y; with
+   ``image_method``, also the photo method on silhouettes seen along y and x
+   (``demcal.imaging.render.image_repose_angle``), as ``repose_angle_image_deg``.
 
 Spheres that leave the plate fall off it and are removed below it. Sizes: the material
 record's diameter, normal with its ``diameter_std`` (truncated at 2 std) when it has one,
@@ -65,6 +67,7 @@ class ReposeConfig(ExperimentConfig):
     max_fill_rounds: Annotated[int, Field(ge=1, le=10)] = 4
     settle_energy_j: Annotated[float, Field(gt=0)] = 1e-9
     settle_cap_s: Annotated[float, Field(gt=0)] = 3.0
+    image_method: bool = False  # also measure silhouettes as photos (demcal.imaging)
 
 
 class CylinderLiftReposeTest(Experiment):
@@ -102,6 +105,17 @@ class CylinderLiftReposeTest(Experiment):
             "lift_speed_m_s": c.lift_speed_m_s, "lift_time_s": lift_time,
             "settle_time_s": settle_time,
         }
+        if c.image_method:  # the bench photos' method on silhouettes of the same pile
+            from demcal.imaging import PhotoError
+            from demcal.imaging.render import image_repose_angle
+
+            try:
+                image = image_repose_angle(state.position[keep], state.radius[keep])
+                values["repose_angle_image_deg"] = image["angle_deg"]
+                values["repose_angle_image_by_view_deg"] = image["by_view_deg"]
+            except PhotoError as err:  # a monolayer has no flanks to photograph
+                values["repose_angle_image_deg"] = 0.0
+                values["repose_angle_image_error"] = str(err)
         arrays = {"position": state.position[keep].copy(), "radius": state.radius[keep].copy()}
         return values, n_filled, sim, arrays
 

@@ -100,3 +100,14 @@ def read_csv_columns(path: str | Path) -> dict[str, np.ndarray]:
                 raise ConfigError(f"{path}: line {lineno}, column {header[c]!r}: "
                                   f"{cell.strip()!r} is not a number") from None
     return {name: values[:, c] for c, name in enumerate(header)}
+
+
+def write_pile_csv(path: str | Path, position, radius) -> None:
+    """Final particle positions and radii in mm, one row per sphere (readable back with
+    ``read_csv_columns``)."""
+    pos = np.asarray(position, dtype=float).reshape(-1, 3) * 1e3
+    rad = np.asarray(radius, dtype=float).reshape(-1) * 1e3
+    with open(path, "w", newline="") as fh:
+        out = csv.writer(fh)
+        out.writerow(["x_mm", "y_mm", "z_mm", "radius_mm"])
+        out.writerows([repr(float(v)) for v in row] for row in np.column_stack([pos, rad]))

@@ -1,0 +1,240 @@
+"""The calibrated parameter set of a campaign, written for other DEM engines.
+
+``CalibratedSet.from_campaign(out)`` reads OUT/results.json; ``to_liggghts``, ``to_yade``,
+``to_edem_csv`` and ``to_json`` write it; ``CalibratedSet.from_json`` loads the JSON back
+exactly. Each engine's conventions (which modulus it takes, how it names the rolling law,
+what it cannot express) are in docs/export.md; what a fragment cannot carry is said in a
+comment inside it.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+from pathlib import Path
+from typing import Literal
+
+from pydantic import BaseModel, ValidationError
+
+import demcal
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.errors import ConfigError, DemcalError
+from demcal.experiments.base import ContactParameters
+from demcal.materials import Interaction, Material, load_material
+
+FORMAT = "demcal-calibration"
+ENGINES = ("liggghts", "yade", "edem", "json")
+LIGGGHTS_ROLLING = {"standard": "cdt", "cdt_relative": "cdt", "epsd": "epsd"}
+EPSD_DAMPING = HertzMindlin.rolling_damping  # demcal's epsd dashpot ratio eta_r
+LIGGGHTS_MIN_YOUNG = 5e6  # Pa: LIGGGHTS refuses softer materials
+LIGGGHTS_MIN_E = 0.05  # LIGGGHTS refuses restitution <= 0.05
+
+
+class ExportError(DemcalError):
+    """The set cannot be written for the engine asked for (a limit of that engine)."""
+
+
+class CalibratedSet(BaseModel):
+    """Two materials (particle first, then wall), their three pairs' parameters and the rolling
+    law they were calibrated with, in SI."""
+
+    format: Literal["demcal-calibration"] = FORMAT
+    demcal_version: str = demcal.__version__
+    particle: Material
+    wall: Material
+    particle_wall: Interaction
+    particle_particle: Interaction
+    rolling_model: Literal["standard", "cdt_relative", "epsd"] = "standard"
+    complete: bool = True  # False: written from a campaign that had not finished
+    source: str = ""
+
+    @classmethod
+    def from_campaign(cls, out: str | Path) -> CalibratedSet:
+        out = Path(out)
+        path = out / "results.json"
+        if not path.is_file():
+            raise ConfigError(f"{out}: no results.json: not a campaign output folder")
+        try:
+            r = json.loads(path.read_text())
+            cfg = r["config"]
+            params = ContactParameters(
+                **{f"wall_{k}": v for k, v in r["particle_wall"].items()},
+                **r["particle_particle"])
+        except (ValueError, KeyError, TypeError) as err:
+            raise ConfigError(f"{path}: not a demcal results file ({err})") from None
+        material = cfg["material"]
+        particle = load_material(out / "material.toml" if material == "measurements"
+                                 else material)
+        wall = load_material(cfg["wall_material"])
+        wall_pair, pair = params.interactions(particle.name, wall.name)
+        rolling = cfg.get("experiments", {}).get("repose", {}).get("rolling_model", "standard")
+        return cls(particle=particle, wall=wall, particle_wall=wall_pair,
+                   particle_particle=pair, rolling_model=rolling,
+                   complete=bool(r.get("complete", True)),
+                   source=f"demcal {r.get('engine_version', '?')} campaign {out.resolve()}")
+
+    @classmethod
+    def from_json(cls, path: str | Path) -> CalibratedSet:
+        path = Path(path)
+        try:
+            return cls.model_validate_json(path.read_text())
+        except OSError as err:
+            raise ConfigError(f"{path}: cannot read ({err.strerror})") from None
+        except ValidationError as err:
+            first = err.errors()[0]
+            where = ".".join(str(p) for p in first["loc"])
+            raise ConfigError(f"{path}: {where}: {first['msg']}") from None
+
+    def contact_parameters(self) -> ContactParameters:
+        """The six contact parameters, for ``Experiment.run``."""
+        w, p = self.particle_wall, self.particle_particle
+        return ContactParameters(
+            wall_restitution=w.restitution, wall_static_friction=w.static_friction,
+            wall_rolling_friction=w.rolling_friction, restitution=p.restitution,
+            static_friction=p.static_friction, rolling_friction=p.rolling_friction)
+
+    # ---------------------------------------------------------------- writers
+
+    def to_json(self) -> str:
+        return self.model_dump_json(indent=2) + "\n"
+
+    def _pairs(self):
+        """(type i, type j, interaction) over the types 1 = particle, 2 = wall; the wall-wall
+        pair, which never touches, repeats the particle-wall values (engines want a full
+        matrix)."""
+        return [(1, 1, self.particle_particle), (1, 2, self.particle_wall),
+                (2, 2, self.particle_wall)]
+
+    def to_liggghts(self) -> str:
+        p, w = self.particle, self.wall
+        for m in (p, w):
+            if m.youngs_modulus < LIGGGHTS_MIN_YOUNG:
+                raise ExportError(f"liggghts: {m.name} youngs_modulus = {m.youngs_modulus:.4g} "
+                                  f"Pa: LIGGGHTS needs >= {LIGGGHTS_MIN_YOUNG:.0e} Pa")
+        for inter in (self.particle_particle, self.particle_wall):
+            if not LIGGGHTS_MIN_E < inter.restitution <= 1.0:
+                raise ExportError(f"liggghts: restitution of {'-'.join(inter.materials)} = "
+                                  f"{inter.restitution:.4g}: LIGGGHTS needs 0.05 < e <= 1")
+        roll = LIGGGHTS_ROLLING[self.rolling_model]
+
+        def matrix(attr: str) -> str:
+            v = {(i, j): getattr(x, attr) for i, j, x in self._pairs()}
+            return " ".join(_num(v[min(i, j), max(i, j)]) for i in (1, 2) for j in (1, 2))
+
+        lines = [
+            f"# {self._title()}",
+            f"# atom type 1 = {p.name} (particles), 2 = {w.name} (walls); SI units.",
+            "# Include after create_box with 2 atom types (fix property/global needs them).",
+        ]
+        if self.rolling_model == "standard":
+            lines.append("# Calibrated with EDEM's standard rolling friction (own angular "
+                         "velocity, own contact radius); LIGGGHTS has no such model: cdt "
+                         "(relative angular velocity) is the nearest; see docs/export.md.")
+        lines += [
+            f"fix m1 all property/global youngsModulus peratomtype {_num(p.youngs_modulus)} "
+            f"{_num(w.youngs_modulus)}",
+            f"fix m2 all property/global poissonsRatio peratomtype {_num(p.poisson_ratio)} "
+            f"{_num(w.poisson_ratio)}",
+            f"fix m3 all property/global coefficientRestitution peratomtypepair 2 "
+            f"{matrix('restitution')}",
+            f"fix m4 all property/global coefficientFriction peratomtypepair 2 "
+            f"{matrix('static_friction')}",
+            f"fix m5 all property/global coefficientRollingFriction peratomtypepair 2 "
+            f"{matrix('rolling_friction')}",
+        ]
+        if roll == "epsd":  # Ai et al.'s dashpot, as demcal's epsd
+            lines.append("fix m6 all property/global coefficientRollingViscousDamping "
+                         "peratomtypepair 2 " + " ".join([_num(EPSD_DAMPING)] * 4))
+        model = f"model hertz tangential history rolling_friction {roll}"
+        lines += [
+            f"pair_style gran {model}",
+            "pair_coeff * *",
+            f"# walls: fix ID all wall/gran {model} primitive type 2 zplane 0.0",
+            f"#        fix ID all wall/gran {model} mesh n_meshes 1 meshes MESH_ID",
+            f"# particles: density {_num(p.density)} kg/m3"
+            + (f", diameter {_num(p.particle.diameter)} m" if p.particle else "")
+            + (f" (std {_num(p.particle.diameter_std)} m)"
+               if p.particle and p.particle.diameter_std else ""),
+        ]
+        return "\n".join(lines) + "\n"
+
+    def to_yade(self) -> str:
+        p, w = self.particle, self.wall
+        pp, pw = self.particle_particle, self.particle_wall
+        krot = None
+        if p.particle is not None:  # an estimate: epsd's k_r at an overlap of 0.1 % of R*
+            r_eff = 0.25 * p.particle.diameter
+            e_eff = p.youngs_modulus / (2.0 * (1.0 - p.poisson_ratio ** 2))
+            k_n = 2.0 * e_eff * math.sqrt(r_eff * 1e-3 * r_eff)
+            krot = 2.25 * k_n * pp.rolling_friction ** 2 * r_eff ** 2
+
+        def match(attr: str, fn=lambda v: v) -> str:
+            return (f"MatchMaker(matches=((0, 0, {_num(fn(getattr(pp, attr)))}), "
+                    f"(0, 1, {_num(fn(getattr(pw, attr)))}), "
+                    f"(1, 1, {_num(fn(getattr(pw, attr)))})))")
+
+        return "\n".join([
+            f"# {self._title()}",
+            "# Yade (Python): material 0 = particles, 1 = walls; Hertz-Mindlin (MindlinPhys).",
+            f"particle = O.materials.append(FrictMat(label={p.name!r}, "
+            f"young={_num(p.youngs_modulus)}, poisson={_num(p.poisson_ratio)}, "
+            f"density={_num(p.density)}, frictionAngle={_num(math.atan(pp.static_friction))}))",
+            f"wall = O.materials.append(FrictMat(label={w.name!r}, "
+            f"young={_num(w.youngs_modulus)}, poisson={_num(w.poisson_ratio)}, "
+            f"density={_num(w.density)}, frictionAngle={_num(math.atan(pw.static_friction))}))",
+            "# frictionAngle is atan(mu) [rad]; the MatchMakers below set each pair's own.",
+            "# Rolling resistance: Yade's Mindlin moment law is elastic-plastic (like epsd),",
+            "# with one eta for all pairs: the particle-particle value is used; the",
+            f"# particle-wall rolling friction ({_num(pw.rolling_friction)}) cannot be set "
+            "apart.",
+            f"KROT = {_num(krot) if krot else 'None  # set it'}  # rolling stiffness [N m/rad]: "
+            "2.25 k_n mu_r^2 R*^2 (Ai et al. 2011) at an overlap of 0.1 % of R*, an estimate",
+            "physics = Ip2_FrictMat_FrictMat_MindlinPhys(",
+            f"    en={match('restitution')},",
+            f"    es={match('restitution')},",
+            f"    frictAngle={match('static_friction', math.atan)},",
+            f"    eta={_num(pp.rolling_friction)}, krot=KROT)",
+            "law = Law2_ScGeom_MindlinPhys_Mindlin(includeMoment=True)",
+        ]) + "\n"
+
+    def to_edem_csv(self) -> str:
+        buf = io.StringIO()
+        out = csv.writer(buf, lineterminator="\n")
+        out.writerow(["# " + self._title()])
+        out.writerow(["table", "name", "poisson_ratio", "shear_modulus_pa", "youngs_modulus_pa",
+                      "density_kg_m3"])
+        for m in (self.particle, self.wall):
+            out.writerow(["material", m.name, _num(m.poisson_ratio), _num(m.shear_modulus),
+                          _num(m.youngs_modulus), _num(m.density)])
+        out.writerow(["table", "material_1", "material_2", "coefficient_of_restitution",
+                      "coefficient_of_static_friction", "coefficient_of_rolling_friction"])
+        for i, j, x in self._pairs():
+            names = {1: self.particle.name, 2: self.wall.name}
+            out.writerow(["interaction", names[i], names[j], _num(x.restitution),
+                          _num(x.static_friction), _num(x.rolling_friction)])
+        out.writerow(["# contact model", "Hertz-Mindlin (no slip)", "rolling friction",
+                      {"standard": "Standard Rolling Friction", "cdt_relative": "(LIGGGHTS "
+                       "cdt: no EDEM equivalent)", "epsd": "Type C (EPSD)"}[self.rolling_model]])
+        return buf.getvalue()
+
+    def write(self, engine: str) -> str:
+        if engine not in ENGINES:
+            raise ConfigError(f"--to {engine!r}: allowed {', '.join(ENGINES)}")
+        return {"liggghts": self.to_liggghts, "yade": self.to_yade,
+                "edem": self.to_edem_csv, "json": self.to_json}[engine]()
+
+    def _title(self) -> str:
+        state = "" if self.complete else " (INCOMPLETE campaign: start values for stages " \
+                                         "not yet run)"
+        return (f"demcal {self.demcal_version} calibrated set: {self.particle.name} on "
+                f"{self.wall.name}, rolling law {self.rolling_model}{state}; {self.source}")
+
+
+def _num(v: float) -> str:
+    """Shortest text that reads back as the same float."""
+    return repr(float(v))
+
+
+SUFFIX = {"liggghts": ".liggghts", "yade": ".py", "edem": ".csv", "json": ".json"}

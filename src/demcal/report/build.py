@@ -1,0 +1,292 @@
+"""``build_report(out)``: OUT/report.html from a campaign folder, in the order a researcher
+reads a calibration (the paper's tables and figures), with what is done so far when the
+campaign is still running."""
+
+from __future__ import annotations
+
+import datetime
+import html
+from pathlib import Path
+
+import numpy as np
+
+import demcal
+from demcal.doe.designs import Design, Factor
+from demcal.experiments.angle import repose_angle
+from demcal.experiments.base import PAPER_SYMBOLS
+from demcal.io.display import QUANTITIES
+from demcal.report import figures
+from demcal.report.data import CampaignData
+from demcal.report.page import Page
+from demcal.rsm.model import fit_response_surface
+
+WALL = {  # stage -> (parameter, response label, paper figure)
+    "wall_restitution": ("wall_restitution", "rebound height [mm]", "Fig 9a, Table 1"),
+    "wall_static_friction": ("wall_static_friction", "slide angle [°]", "Fig 9b, Table 2"),
+    "wall_rolling_friction": ("wall_rolling_friction", "roll angle [°]", "Fig 9c, Table 3"),
+}
+SYMBOL = {v: k for k, v in PAPER_SYMBOLS.items()}
+LABEL = {"wall_restitution": "restitution, particle-wall",
+         "wall_static_friction": "static friction, particle-wall",
+         "wall_rolling_friction": "rolling friction, particle-wall",
+         "restitution": "restitution, particle-particle",
+         "static_friction": "static friction, particle-particle",
+         "rolling_friction": "rolling friction, particle-particle"}
+
+
+def build_report(out: str | Path) -> Path:
+    """Write OUT/report.html (and OUT/figures/*.png|svg, OUT/tables/*.csv); its path."""
+    data = CampaignData.load(out)
+    name = data.properties.display_name or data.properties.name
+    page = Page(data.out, f"DEM calibration of {name}")
+    _header(page, data)
+    _parameters(page, data)
+    _material(page, data)
+    for stage in WALL:
+        _wall_stage(page, data, stage)
+    particle = data.stage("particle") or {}
+    _ascent(page, data, particle)
+    surface, alpha = _ccd(page, data, particle)
+    if surface is not None:
+        _surfaces(page, data, particle, surface, alpha)
+    _optimisation(page, particle)
+    _verification(page, data)
+    _pile(page, data)
+    _run_statistics(page, data)
+    return page.write(data.out / "report.html")
+
+
+def _pending(page: Page, data: CampaignData, stages: list[str]) -> None:
+    done = {name: (total, ok, bad) for name, total, ok, bad in data.stages}
+    parts = [f"{s}: {done[s][1]} of {done[s][0]} runs done" + (f", {done[s][2]} failed"
+                                                                 if done[s][2] else "")
+             for s in stages if s in done]
+    page.text("Not finished yet" + (f" ({'; '.join(parts)})" if parts else
+                                    " (not started)") + ".", "pending")
+
+
+def _header(page: Page, data: CampaignData) -> None:
+    r, c = data.results, data.config
+    rolling = c.experiments.get("repose", {}).get("rolling_model", "standard")
+    status = ("complete" if data.complete else
+              "<b>still running or stopped early</b>: this page shows the stages done so far; "
+              "run <code>demcal report</code> again for more")
+    page.text(f"Material <b>{html.escape(data.properties.name)}</b> on "
+              f"<b>{html.escape(c.wall_material)}</b>; campaign {status}. "
+              f"Generated {datetime.datetime.now().isoformat(timespec='seconds')} by demcal "
+              f"{demcal.__version__} (engine of the runs: "
+              f"{html.escape(str(r.get('engine_version')))}); rolling-friction law <code>"
+              f"{html.escape(rolling)}</code>; campaign seed {c.seed}.")
+    src = data.properties.source
+    if src is not None:
+        page.text("Bench data: " + html.escape(src.citation or "") +
+                  (f" doi:{html.escape(src.doi)}" if src.doi else ""))
+    t = r.get("targets", {})
+    page.text("Bench targets: " + ", ".join(f"{html.escape(k)} = {v:.4g}" for k, v in t.items()
+                                            if v is not None))
+
+
+def _parameters(page: Page, data: CampaignData) -> None:
+    page.heading("Calibrated parameter set", "parameters")
+    r = data.results
+    got = {**{f"wall_{k}": v for k, v in r.get("particle_wall", {}).items()},
+           **r.get("particle_particle", {})}
+    stage_of = {"wall_restitution": "wall_restitution",
+                "wall_static_friction": "wall_static_friction",
+                "wall_rolling_friction": "wall_rolling_friction"}
+    rows = []
+    for name, label in LABEL.items():
+        stage = stage_of.get(name, "particle")
+        info = data.stage(stage)
+        calibrated = info is not None and not info.get("skipped") and (
+            stage != "particle" or "optimum" in info)
+        ref = getattr(data.reference, name) if data.reference is not None else None
+        value = got.get(name)
+        diff = (100 * (value - ref) / ref if calibrated and ref else None)
+        rows.append([SYMBOL[name], label, value if calibrated else None,
+                     "calibrated" if calibrated else "not yet (start value)",
+                     ref, diff])
+    page.table("calibrated_parameters", ["symbol", "parameter", "demcal", "status",
+                                         "paper / built-in record", "difference %"], rows)
+    page.text("Symbols as in Chen et al. (2024): e, A2, A3 particle-wall (drop, slide, roll "
+              "sweeps), B1, B2, B3 particle-particle (steepest ascent, CCD, optimisation to "
+              "the repose angle); all six go into the exports (<code>demcal export</code>). "
+              "Where demcal's values differ from the paper's, docs/validation.md says why "
+              "(e.g. the paper's 59.93 mm rebound is e = 0.490 by its own Eq 7, not 0.474; "
+              "B1-B3 are only as sharp as the 2-3° scatter of single simulated piles).")
+
+
+def _material(page: Page, data: CampaignData) -> None:
+    page.heading("Material properties", "material")
+    rows = []
+    for key, s in data.properties.quantities().items():
+        d = QUANTITIES[key]
+        rows.append([d.label, d.unit, s.mean * d.factor,
+                     None if s.std is None else s.std * d.factor, s.minimum * d.factor,
+                     s.maximum * d.factor, s.n, d.method])
+    page.table("material_properties", ["quantity", "unit", "mean", "std", "min", "max", "n",
+                                       "method"], rows)
+    axes = data.measurements.axes
+    if axes is not None and len(axes.length_mm) > 1:
+        ell, w, t = (np.asarray(v, float) for v in (axes.length_mm, axes.width_mm,
+                                                     axes.thickness_mm))
+        sizes = {"length L": ell, "width W": w, "thickness T": t,
+                 "equivalent diameter": np.cbrt(ell * w * t)}
+        page.figure("size_histograms", figures.size_histograms(sizes),
+                    "Measured axes and equivalent diameter (LWT)^1/3 with their normal fits "
+                    "(the paper's Fig 2).")
+    else:
+        page.text("The bench data give means only (n = 1: the paper publishes no raw "
+                  "repeats), so there are no size histograms; give raw axes per grain "
+                  "(examples/measurements) to get them.", "note")
+
+
+def _wall_stage(page: Page, data: CampaignData, stage: str) -> None:
+    name, response, paper = WALL[stage]
+    page.heading(f"Particle-wall {LABEL[name].split(',')[0]} ({SYMBOL[name]}; {paper})", stage)
+    info = data.stage(stage)
+    if info is None:
+        _pending(page, data, [stage, f"{stage}_verification"])
+        return
+    if info.get("skipped"):
+        page.text(f"Skipped by the config; {name} = {info['value']:.4g} kept.", "note")
+        return
+    levels, reps = np.asarray(info["levels"]), np.asarray(info["replicates"])
+    page.figure(f"{stage}_curve", figures.calibration_curve(
+        levels, reps, info["curve"], info["target"], info["value"], name, response,
+        info["r2"]), f"{name}: sweep, quadratic fit and its inverse at the bench value "
+                     f"{info['target']:.4g}.")
+    page.table(None, [name, *(f"run {i + 1}" for i in range(reps.shape[1])), "mean"],
+               [[lv, *row, m] for lv, row, m in zip(levels, reps.tolist(), info["means"],
+                                                      strict=True)])
+    page.text(f"Fit: <code>{html.escape(info['equation'])}</code>, R² = {info['r2']:.5f}, "
+              f"adjusted R² = {info['r2_adj']:.5f}. Inverse at {info['target']:.4g}: "
+              f"<b>{name} = {info['value']:.4f}</b>. Verification runs at it: "
+              + ", ".join(f"{v:.4g}" for v in info["verification"])
+              + f" (error of the mean {info['verification_error_percent']:.2f} %).")
+
+
+def _ascent(page: Page, data: CampaignData, particle: dict) -> None:
+    page.heading("Steepest ascent (Table 4)", "ascent")
+    a = particle.get("ascent")
+    if a is None:
+        _pending(page, data, ["particle_ascent"])
+        return
+    target = data.results["targets"]["repose_angle_deg"]
+    rows = [[i + 1, *lv, ang, 100 * abs(ang - target) / target]
+            for i, (lv, ang) in enumerate(zip(a["levels"], a["angles_deg"], strict=True))]
+    page.table(None, ["level", "B1", "B2", "B3", "angle °", "relative error %"], rows)
+    page.figure("ascent", figures.ascent(a["angles_deg"], target, a["best_level"]),
+                f"Steepest-ascent path: level {a['best_level']} is nearest the bench angle; "
+                "its neighbours bound the CCD.")
+
+
+def _ccd(page: Page, data: CampaignData, particle: dict):
+    page.heading("Central composite design (Table 6) and ANOVA (Table 7)", "ccd")
+    ccd = particle.get("ccd")
+    if ccd is None:
+        _pending(page, data, ["particle_ccd"])
+        return None, None
+    names = list(ccd["factors"])
+    factors = tuple(Factor(n, *ccd["factors"][n]) for n in names)
+    design = Design(ccd["kind"], factors, np.asarray(ccd["coded"]))
+    angles = np.asarray(ccd["angles_deg"])
+    rows = [[i + 1, *c, *x, y] for i, (c, x, y) in enumerate(zip(
+        design.coded.tolist(), design.actual.tolist(), angles.tolist(), strict=True))]
+    syms = [SYMBOL[n] for n in names]
+    page.table("particle_ccd_coded", ["std", *(f"{s} coded" for s in syms), *syms, "angle °"],
+               rows)
+    surface = fit_response_surface(design, angles)
+    page.table(None, ["source", "sum of squares", "df", "mean square", "F", "p", ""],
+               [[r.source, r.sum_sq, r.df, r.mean_sq, r.F, r.p, r.mark]
+                for r in surface.anova.rows])
+    fit = surface.anova.fit
+    page.table("rsm_fit_statistics", ["std. dev.", "mean", "C.V. %", "R²", "adjusted R²",
+                                      "predicted R²", "adequate precision", "PRESS"],
+               [[fit["std_dev"], fit["mean"], fit["cv_percent"], fit["r2"], fit["r2_adj"],
+                 fit["r2_pred"], fit["adeq_precision"], fit["press"]]])
+    page.text("Model in actual units: <code>" + html.escape(surface.equation()) + "</code>. "
+              "p < 0.01 very significant (**), < 0.05 significant (*). With a single "
+              "simulated pile per point the residual holds the pile-to-pile scatter of 2-3°; "
+              "read the F values with that in mind.")
+    return surface, float(np.abs(design.coded).max())
+
+
+def _surfaces(page: Page, data, particle: dict, surface, alpha: float) -> None:
+    page.heading("Response surfaces", "surfaces")
+    names = surface.names
+    for a, b in figures.factor_pairs(len(names)):
+        rest = [n for j, n in enumerate(names) if j not in (a, b)]
+        page.figure(f"surface_{names[a]}_{names[b]}",
+                    figures.response_surface(surface, a, b, alpha),
+                    f"Repose angle over {names[a]} and {names[b]}"
+                    + (f", {', '.join(rest)} at the centre" if rest else "") + ".")
+    page.figure("predicted_vs_actual",
+                figures.predicted_vs_actual(surface.response, surface.predict(surface.coded)),
+                "Predicted against simulated angle, every design point.")
+
+
+def _optimisation(page: Page, particle: dict) -> None:
+    page.heading("Optimisation", "optimisation")
+    sols = particle.get("solutions")
+    if not sols:
+        page.text("Not finished yet.", "pending")
+        return
+    names = list(sols[0]["actual"])
+    page.table("optimisation_solutions",
+               ["rank", *(SYMBOL.get(n, n) for n in names), "predicted °", "desirability",
+                "coded distance to centre"],
+               [[i + 1, *(s["actual"][n] for n in names), s["predicted_deg"],
+                 s["desirability"], s["distance_to_centre"]] for i, s in enumerate(sols)])
+    page.text("Desirability of the target angle (Derringer-Suich), multi-start over the "
+              "design's coded box; ties go to the solution nearest the design centre "
+              "(rank 1 is the calibrated set).")
+
+
+def _verification(page: Page, data: CampaignData) -> None:
+    page.heading("Verification (Table 8)", "verification")
+    v = data.results.get("verification")
+    if not v:
+        _pending(page, data, ["particle_verification"])
+        return
+    target = v["target_deg"]
+    rows = [[i + 1, a, 100 * abs(a - target) / target]
+            for i, a in enumerate(v["replicates_deg"])]
+    page.table(None, ["replicate", "angle °", "relative error %"], rows)
+    reps = v["replicates_deg"]
+    spread = float(np.std(reps, ddof=1)) if len(reps) > 1 else 0.0
+    page.text(f"Bench {target:.3g}°; model prediction {v['predicted_deg']:.3f}°; simulated "
+              f"mean {v['mean_deg']:.3f}° ± {spread:.2f}° (sample std), mean relative error "
+              f"<b>{v['mean_relative_error_percent']:.2f} %</b>.")
+
+
+def _pile(page: Page, data: CampaignData) -> None:
+    page.heading("A simulated pile", "pile")
+    found = data.pile()
+    if found is None:
+        page.text("No stored pile yet (repose runs keep their final pile in "
+                  "OUT/arrays/; runs from before that was kept have none).", "pending")
+        return
+    caption, arrays = found
+    angle = repose_angle(arrays["position"], arrays["radius"])
+    page.figure("pile", figures.pile(arrays["position"], arrays["radius"], angle),
+                f"Final pile of {caption}: {len(arrays['radius'])} spheres; the red lines "
+                "are the least-squares flank lines of the x, -x (left) and y, -y (middle) "
+                "slabs the angle is measured on.")
+    page.table(None, ["direction", "angle °"], [[k, v] for k, v in angle.by_direction.items()])
+
+
+def _run_statistics(page: Page, data: CampaignData) -> None:
+    page.heading("Runs", "runs")
+    r = data.results
+    wall: dict[str, float] = {}
+    for run in data.runs:
+        wall[run.stage] = wall.get(run.stage, 0.0) + (run.wall_time_s or 0.0)
+    rows = [[name, total, ok, bad, wall.get(name, 0.0)] for name, total, ok, bad in
+            data.stages]
+    page.table("run_statistics", ["stage", "planned", "succeeded", "failed",
+                                  "simulation time s (sum over workers)"], rows)
+    page.text(f"{r.get('simulations', 0)} simulations run, {r.get('reused_runs', 0)} reused "
+              f"from the store; campaign wall time {r.get('wall_time_s', 0.0):.0f} s on the "
+              f"<code>{html.escape(str(r.get('executor', '?')))}</code> executor. Every run "
+              "is in OUT/runs.sqlite (<code>demcal runs OUT --csv</code>).")

@@ -1,0 +1,101 @@
+"""What a report shows, read from a campaign's output folder: results.json (rewritten after
+every stage, so a campaign still running or killed has the stages done so far), the run
+store, the stored arrays (final piles) and the bench measurements the config names."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from demcal.calibration.config import CampaignConfig
+from demcal.calibration.store import RunStore, StoredRun
+from demcal.errors import DemcalError
+from demcal.experiments import ContactParameters
+from demcal.materials import (
+    BenchMeasurements,
+    MaterialProperties,
+    builtin_measurements,
+    derive_properties,
+    load_measurements,
+)
+
+
+class ReportError(DemcalError):
+    """The folder holds no campaign to report on."""
+
+
+@dataclass
+class CampaignData:
+    out: Path
+    results: dict[str, Any]
+    config: CampaignConfig
+    runs: list[StoredRun]
+    stages: list[tuple[str, int, int, int]]  # (stage, planned, succeeded, failed)
+    measurements: BenchMeasurements
+    properties: MaterialProperties
+    reference: ContactParameters | None  # the built-in (paper's) set, if the material has one
+
+    @classmethod
+    def load(cls, out: str | Path) -> CampaignData:
+        out = Path(out)
+        path = out / "results.json"
+        if not path.is_file():
+            raise ReportError(f"{out}: no results.json (not a campaign folder, or the campaign "
+                              "has not finished its first stage yet)")
+        try:
+            results = json.loads(path.read_text())
+            config = CampaignConfig.model_validate(results["config"])
+        except (ValueError, KeyError) as err:
+            raise ReportError(f"{path}: not a demcal results file ({err})") from None
+        runs, stages = [], []
+        if (out / "runs.sqlite").is_file():
+            store = RunStore(out / "runs.sqlite")
+            try:
+                runs, stages = store.runs(), store.stages()
+            finally:
+                store.close()
+        measurements = (load_measurements(config.measurements) if config.measurements
+                        else builtin_measurements(config.material))
+        try:
+            reference = ContactParameters.from_records(measurements.name, config.wall_material)
+        except DemcalError:
+            reference = None
+        return cls(out, results, config, runs, stages, measurements,
+                   derive_properties(measurements), reference)
+
+    @property
+    def complete(self) -> bool:
+        return bool(self.results.get("complete"))
+
+    def stage(self, name: str) -> dict[str, Any] | None:
+        return self.results.get("stages", {}).get(name)
+
+    def runs_of(self, stage: str) -> list[StoredRun]:
+        return [r for r in self.runs if r.stage == stage and r.status == "succeeded"]
+
+    def arrays(self, digest: str) -> dict[str, np.ndarray] | None:
+        """The arrays stored with run ``digest`` (a repose run's final pile), if kept."""
+        path = self.out / "arrays" / f"{digest}.npz"
+        if not path.is_file():
+            return None
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+
+    def pile(self) -> tuple[str, dict[str, np.ndarray]] | None:
+        """A simulated pile to draw: the first verification run at the calibrated set, else
+        the latest repose run with a stored pile; (caption, arrays)."""
+        verification = self.results.get("verification", {})
+        for i, digest in enumerate(verification.get("digests", [])):
+            arrays = self.arrays(digest)
+            if arrays is not None:
+                return f"verification replicate {i + 1} at the calibrated parameters", arrays
+        for run in reversed(self.runs):
+            if run.experiment == "repose" and run.status == "succeeded":
+                arrays = self.arrays(run.digest)
+                if arrays is not None:
+                    return f"{run.stage} run {run.digest[:10]}", arrays
+        return None

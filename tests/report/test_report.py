@@ -1,0 +1,153 @@
+"""The HTML report of a tiny campaign: every section with its numbers, the figures and
+tables beside it, a campaign stopped part-way, and the page in a real (headless) browser."""
+
+import json
+import os
+import re
+import shutil
+from pathlib import Path
+
+import pytest
+
+from demcal.calibration import Campaign, load_campaign, make_executor
+from demcal.report import ReportError, build_report
+from tests.campaign_cases import tiny_config
+
+ROOT = Path(__file__).resolve().parents[2]
+SECTIONS = ["parameters", "material", "wall_restitution", "wall_static_friction",
+            "wall_rolling_friction", "ascent", "ccd", "surfaces", "optimisation",
+            "verification", "pile", "runs"]
+
+
+@pytest.fixture(scope="module")
+def report(tiny_chain, tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("report") / "out"
+    shutil.copytree(tiny_chain, out)
+    return build_report(out)
+
+
+def _text(path: Path) -> str:
+    """The page's visible text (tags and embedded images removed)."""
+    page = re.sub(r'src="data:image/png;base64,[^"]*"', "", path.read_text())
+    return re.sub(r"\s+", " ", re.sub(r"<[^>]+>", " ", page))
+
+
+def test_every_section_holds_the_campaigns_numbers(report):
+    out = report.parent
+    results = json.loads((out / "results.json").read_text())
+    page = report.read_text()
+    for anchor in SECTIONS:
+        assert f'id="{anchor}"' in page, anchor
+    text = _text(report)
+    assert 'class="pending"' not in page and "Not finished" not in text
+    # the calibrated values, the paper's beside them, the verification and the run count
+    for value in (results["particle_wall"]["restitution"],
+                  results["particle_particle"]["static_friction"]):
+        assert f"{value:.4g}" in text
+    assert "0.474" in text and "0.496" in text  # the paper's e and A2
+    v = results["verification"]
+    assert f"{v['mean_relative_error_percent']:.2f} %" in text
+    assert f"{results['simulations']} simulations run" in text
+    stage = results["stages"]["wall_restitution"]
+    assert stage["equation"] in text and f"{stage['r2']:.5f}" in text
+    # ANOVA rows and fit statistics, the ranked optimisation solutions
+    for source in ("Model", "Residual", "Cor Total", "restitution*static_friction"):
+        assert source in text
+    assert (out / "tables" / "optimisation_solutions.csv").read_text().count("\n") >= 2
+    # 3 curves, the ascent, 3 surfaces, predicted-actual and the pile: PNG and SVG each
+    pngs = sorted(p.stem for p in (out / "figures").glob("*.png"))
+    assert len(pngs) == 3 + 1 + 3 + 1 + 1
+    assert all((out / "figures" / f"{name}.svg").stat().st_size > 1000 for name in pngs)
+    assert page.count('src="data:image/png;base64,') == len(pngs)
+    assert "http://" not in page.replace("http://www.w3.org", "")  # nothing fetched
+
+
+def test_raw_axes_give_the_size_histograms(tiny_chain, tmp_path):
+    out = tmp_path / "out"
+    shutil.copytree(tiny_chain, out)
+    results = json.loads((out / "results.json").read_text())
+    results["config"]["measurements"] = str(ROOT / "examples" / "measurements" /
+                                            "my_soybean.toml")
+    (out / "results.json").write_text(json.dumps(results))
+    text = _text(build_report(out))
+    assert (out / "figures" / "size_histograms.png").is_file()
+    assert "n = 12" not in text  # the n sits in the figure; the table gives it
+    assert re.search(r"Length L mm 7\.\d+ 0\.\d+ .* 12 caliper", text)
+
+
+class _Stop(Exception):
+    pass
+
+
+def test_a_campaign_stopped_part_way_reports_what_is_done(tiny_chain, tmp_path):
+    """Stopped as the CCD begins: the wall stages and the climb are shown, the rest is
+    marked pending."""
+    out = tmp_path / "out"
+    shutil.copytree(tiny_chain, out)
+    (out / "results.json").unlink()
+
+    def progress(stage, done, total):
+        if stage == "particle_ccd":
+            raise _Stop
+
+    pool = make_executor("serial")
+    with pytest.raises(_Stop):
+        Campaign(load_campaign(tiny_config(tmp_path, wall_only=False)), out, pool,
+                 progress).run()
+    results = json.loads((out / "results.json").read_text())
+    assert not results["complete"]
+    assert set(results["stages"]) == {"wall_restitution", "wall_static_friction",
+                                      "wall_rolling_friction", "particle"}
+    page = build_report(out).read_text()
+    text = _text(out / "report.html")
+    assert "still running or stopped early" in text
+    assert "wall_restitution_curve" in page and 'id="ascent"' in page
+    assert text.count("Not finished yet") >= 2  # CCD and verification
+    assert "not yet (start value)" in text  # B1-B3 not calibrated
+
+
+def test_a_folder_without_a_campaign_is_a_clear_error(tmp_path):
+    with pytest.raises(ReportError, match=r"no results\.json"):
+        build_report(tmp_path)
+
+
+def _browser():
+    """A headless Chromium through selenium, or the reason there is none."""
+    try:
+        from selenium import webdriver
+        from selenium.webdriver.chrome.options import Options
+        from selenium.webdriver.chrome.service import Service
+    except ImportError:
+        return None, "selenium is not installed"
+    binary = shutil.which("chromium") or shutil.which("chromium-browser")
+    driver = shutil.which("chromedriver")
+    if not binary or not driver:
+        return None, "chromium / chromedriver not installed (Debian: chromium chromium-driver)"
+    options = Options()
+    for arg in ("--headless=new", "--no-sandbox", "--disable-gpu", "--window-size=1280,1600"):
+        options.add_argument(arg)
+    options.binary_location = binary
+    options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
+    return webdriver.Chrome(service=Service(driver), options=options), None
+
+
+def test_the_page_renders_in_headless_chromium(report, tmp_path):
+    browser, why = _browser()
+    if browser is None:
+        if os.environ.get("DEMCAL_REQUIRE_BROWSER"):  # .ci/run installs it: never skip there
+            pytest.fail(why)
+        pytest.skip(why)
+    try:
+        browser.get(report.as_uri())
+        images = browser.execute_script(
+            "return Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
+        log = [e for e in browser.get_log("browser") if e["level"] in ("SEVERE", "WARNING")]
+        height = browser.execute_script("return document.body.scrollHeight")
+        browser.set_window_size(1280, min(height, 16000))
+        shot = tmp_path / "report.png"
+        assert browser.save_screenshot(str(shot))
+    finally:
+        browser.quit()
+    assert len(images) == 9 and all(done and width > 0 for done, width in images), images
+    assert log == []
+    assert height > 5000 and shot.stat().st_size > 50_000
