@@ -106,8 +106,16 @@ def test_a_campaign_stopped_part_way_reports_what_is_done(tiny_chain, tmp_path):
     assert "not yet (start value)" in text  # B1-B3 not calibrated
 
 
-def test_a_folder_without_a_campaign_is_a_clear_error(tmp_path):
+def test_a_folder_without_a_campaign_is_a_clear_error(tiny_chain, tmp_path):
     with pytest.raises(ReportError, match=r"no results\.json"):
+        build_report(tmp_path)
+    (tmp_path / "results.json").write_text("{not json")
+    with pytest.raises(ReportError, match="not a demcal results file"):
+        build_report(tmp_path)
+    old = json.loads((tiny_chain / "results.json").read_text())
+    del old["complete"]  # as an earlier demcal wrote it
+    (tmp_path / "results.json").write_text(json.dumps(old))
+    with pytest.raises(ReportError, match="earlier demcal"):
         build_report(tmp_path)
 
 

@@ -5,6 +5,7 @@ store, the stored arrays (final piles) and the bench measurements the config nam
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -51,6 +52,9 @@ class CampaignData:
             config = CampaignConfig.model_validate(results["config"])
         except (ValueError, KeyError) as err:
             raise ReportError(f"{path}: not a demcal results file ({err})") from None
+        if "complete" not in results:
+            raise ReportError(f"{path}: written by an earlier demcal without the report's "
+                              "data; run `demcal calibrate` on this folder again to refresh it")
         runs, stages = [], []
         if (out / "runs.sqlite").is_file():
             store = RunStore(out / "runs.sqlite")
@@ -82,8 +86,11 @@ class CampaignData:
         path = self.out / "arrays" / f"{digest}.npz"
         if not path.is_file():
             return None
-        with np.load(path) as data:
-            return {k: data[k] for k in data.files}
+        try:
+            with np.load(path) as data:
+                return {k: data[k] for k in data.files}
+        except (OSError, ValueError, zipfile.BadZipFile):  # a damaged file: as if none
+            return None
 
     def pile(self) -> tuple[str, dict[str, np.ndarray]] | None:
         """A simulated pile to draw: the first verification run at the calibrated set, else
