@@ -254,9 +254,10 @@ def _verification(page: Page, data: CampaignData) -> None:
             for i, a in enumerate(v["replicates_deg"])]
     page.table(None, ["replicate", "angle °", "relative error %"], rows)
     reps = v["replicates_deg"]
-    spread = float(np.std(reps, ddof=1)) if len(reps) > 1 else 0.0
+    spread = (f" ± {float(np.std(reps, ddof=1)):.2f}° (sample std)" if len(reps) > 1
+              else " (one replicate)")
     page.text(f"Bench {target:.3g}°; model prediction {v['predicted_deg']:.3f}°; simulated "
-              f"mean {v['mean_deg']:.3f}° ± {spread:.2f}° (sample std), mean relative error "
+              f"mean {v['mean_deg']:.3f}°{spread}, mean relative error "
               f"<b>{v['mean_relative_error_percent']:.2f} %</b>.")
 
 
@@ -271,8 +272,8 @@ def _pile(page: Page, data: CampaignData) -> None:
     angle = repose_angle(arrays["position"], arrays["radius"])
     page.figure("pile", figures.pile(arrays["position"], arrays["radius"], angle),
                 f"Final pile of {caption}: {len(arrays['radius'])} spheres; the red lines "
-                "are the least-squares flank lines of the x, -x (left) and y, -y (middle) "
-                "slabs the angle is measured on.")
+                "are the least-squares flank lines of the x, -x (upper left) and y, -y "
+                "(lower left) slabs the angle is measured on.")
     page.table(None, ["direction", "angle °"], [[k, v] for k, v in angle.by_direction.items()])
 
 
