@@ -625,6 +625,12 @@ def measure(
         edge = None if edge is None else (edge[:2], edge[2:])
         if pile not in ("auto", "darker", "lighter"):
             raise ConfigError(f"--pile {pile!r}: allowed auto, darker, lighter")
+        if threshold is not None and not 0.0 < threshold < 1.0:
+            raise ConfigError(f"--threshold {threshold}: must be in (0, 1) (gray levels)")
+        if mm_per_px is not None and not mm_per_px > 0:
+            raise ConfigError(f"--mm-per-px {mm_per_px}: must be > 0")
+        if not 0.0 <= lo_hi[0] < lo_hi[1] <= 1.0:
+            raise ConfigError(f"--band {band}: need 0 <= LOW < HIGH <= 1")
     rows, measured = [], []
     for path in photos:
         try:
@@ -643,7 +649,11 @@ def measure(
     summary = {"n": len(angles), "mean_deg": float(np.mean(angles)) if angles else None,
                "std_deg": float(np.std(angles, ddof=1)) if len(angles) > 1 else None}
     if plot is not None and measured:
-        _photo_figure(measured, diagnostic_figure).savefig(plot, dpi=100)
+        with _user_errors():
+            try:
+                _photo_figure(measured, diagnostic_figure).savefig(plot, dpi=100)
+            except OSError as err:
+                raise ConfigError(f"--plot {plot}: cannot write ({err.strerror})") from None
     if as_json:
         typer.echo(json.dumps({"photos": rows, **summary}, indent=2))
     else:

@@ -183,8 +183,12 @@ def test_measure_photos_one_line_each_a_bad_file_does_not_stop_the_others(tmp_pa
     result = runner.invoke(app, ["measure", str(paths[0])])
     assert result.exit_code == 0 and "angle 24." in result.stdout
     assert "mean 24." in result.stdout
-    result = runner.invoke(app, ["measure", str(paths[0]), "--band", "0.3"])
-    assert result.exit_code == 2 and "--band '0.3': expected 2 numbers" in result.output
+    for option, message in ((["--band", "0.3"], "--band '0.3': expected 2 numbers"),
+                            (["--band", "0.8:0.2"], "--band 0.8:0.2: need 0 <= LOW < HIGH"),
+                            (["--threshold", "3"], "--threshold 3.0: must be in (0, 1)"),
+                            (["--plot", "/nonexistent/d.png"], "--plot /nonexistent/d.png")):
+        result = runner.invoke(app, ["measure", str(paths[0]), *option])
+        assert result.exit_code == 2 and message in result.output, result.output
 
 
 ROOT_DIR = Path(__file__).resolve().parents[2]
