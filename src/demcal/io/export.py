@@ -26,6 +26,7 @@ from demcal.materials import Interaction, Material, load_material
 
 FORMAT = "demcal-calibration"
 ENGINES = ("liggghts", "yade", "edem", "json")
+SUFFIX = {"liggghts": ".liggghts", "yade": ".py", "edem": ".csv", "json": ".json"}
 LIGGGHTS_ROLLING = {"standard": "cdt", "cdt_relative": "cdt", "epsd": "epsd"}
 EPSD_DAMPING = HertzMindlin.rolling_damping  # demcal's epsd dashpot ratio eta_r
 LIGGGHTS_MIN_YOUNG = 5e6  # Pa: LIGGGHTS refuses softer materials
@@ -235,6 +236,3 @@ class CalibratedSet(BaseModel):
 def _num(v: float) -> str:
     """Shortest text that reads back as the same float."""
     return repr(float(v))
-
-
-SUFFIX = {"liggghts": ".liggghts", "yade": ".py", "edem": ".csv", "json": ".json"}

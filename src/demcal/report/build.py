@@ -91,12 +91,9 @@ def _parameters(page: Page, data: CampaignData) -> None:
     r = data.results
     got = {**{f"wall_{k}": v for k, v in r.get("particle_wall", {}).items()},
            **r.get("particle_particle", {})}
-    stage_of = {"wall_restitution": "wall_restitution",
-                "wall_static_friction": "wall_static_friction",
-                "wall_rolling_friction": "wall_rolling_friction"}
     rows = []
     for name, label in LABEL.items():
-        stage = stage_of.get(name, "particle")
+        stage = name if name in WALL else "particle"  # each wall parameter is its own stage
         info = data.stage(stage)
         calibrated = info is not None and not info.get("skipped") and (
             stage != "particle" or "optimum" in info)
