@@ -685,13 +685,11 @@ def _photo_figure(measured, draw):
     """The photos' diagnostic panels side by side (one figure)."""
     from matplotlib.figure import Figure
 
-    from demcal.imaging.photo import load_image
-
     fig = Figure(figsize=(6.0 * min(len(measured), 3), 4.5 * -(-len(measured) // 3)),
                  layout="constrained")
     axes = fig.subplots(-(-len(measured) // 3), min(len(measured), 3), squeeze=False).ravel()
     for ax, (path, r) in zip(axes, measured, strict=False):
-        draw(load_image(path), r, path.name, ax=ax)
+        draw(path, r, path.name, ax=ax)  # draw reads the photo
     for ax in axes[len(measured):]:
         ax.set_axis_off()
     return fig

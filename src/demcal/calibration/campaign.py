@@ -235,7 +235,7 @@ class Campaign:
         log.info("particle_ascent: best level %d of %d; CCD levels %s", best + 1, p.levels,
                  [(f.name, f.low, f.high) for f in factors])
         ascent = {"levels": path.actual.tolist(), "angles_deg": climb, "best_level": best + 1}
-        self._stage_done("particle", {"ascent": ascent, "complete": False}, params)
+        self._stage_done("particle", {"ascent": ascent}, params)  # the CCD still to come
         ccd = central_composite(factors, p.ccd, p.center_points)
         angles = self._repose(ccd, params, "particle_ccd", p.design_replicates)
         actual = ccd.actual

@@ -123,9 +123,7 @@ def pile_mask(image: np.ndarray, threshold: float | None = None, pile: str = "au
             raise PhotoError(f"threshold = {threshold}: must be in (0, 1) (gray levels)")
         t = threshold
     light = work > t
-    if pile == "auto":
-        pile = "darker" if light[0].mean() >= 0.5 else "lighter"
-    mask = ~light if pile == "darker" else light
+    mask = {"auto": ~_background_class(light), "darker": ~light, "lighter": light}[pile]
     radius = max(1, min(image.shape) // 200)
     mask = ndimage.binary_opening(mask, morphology.disk(radius))
     labels = measure.label(mask, connectivity=2)
