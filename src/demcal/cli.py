@@ -223,6 +223,10 @@ def experiment(
         if vtk_every < 1:
             raise ConfigError(f"--vtk-every {vtk_every}: must be >= 1 step")
         test = cls(config)
+        on_liggghts = test.config.engine == "liggghts"
+        if on_liggghts and vtk is not None:
+            raise ConfigError("--vtk: snapshots are of the built-in engine; with --engine "
+                              "liggghts, use --pile-csv for the final pile")
         if calibrated is not None:
             from demcal.io.export import CalibratedSet
 
@@ -234,7 +238,7 @@ def experiment(
         results = []
         with _progress(not as_json) as watch:
             for k, s in enumerate(seeds):
-                observers = [watch(f"{name} {k + 1}/{len(seeds)}")]
+                observers = [] if on_liggghts else [watch(f"{name} {k + 1}/{len(seeds)}")]
                 folder = None if vtk is None else vtk if len(seeds) == 1 else \
                     vtk / f"replicate_{k + 1}"
                 if folder is not None:
@@ -305,7 +309,9 @@ def _progress(show: bool):
 
 def _print_results(name: str, results) -> None:
     heads = _HEADLINE[name]
-    t = Table(title=f"{name} experiment ({results[0].config.get('rolling_model')} rolling)")
+    cfg = results[0].config
+    t = Table(title=f"{name} experiment on {results[0].engine_version} "
+              f"({cfg.get('rolling_model')} rolling)")
     for col in ("seed", *heads, "particles", "steps", "simulated s", "wall s"):
         t.add_column(col, justify="right")
     for r in results:
@@ -484,6 +490,10 @@ def calibrate(
     init: Annotated[Path | None, typer.Option(help="Write a commented campaign template "
                                               "here and stop.")] = None,
     report: Annotated[bool, typer.Option(help="Write OUT/report.html at the end.")] = True,
+    engine: Annotated[str | None, typer.Option(help="builtin or liggghts (default: the "
+                                               "config's).")] = None,
+    mpi_ranks: Annotated[int | None, typer.Option(help="LIGGGHTS: MPI ranks per "
+                                                  "simulation.")] = None,
 ) -> None:
     """Run the whole calibration chain; run it again to resume where it stopped."""
     import logging
@@ -499,6 +509,8 @@ def calibrate(
             console.print(f"campaign template written to {init}")
             return
         cfg = load_campaign(config)
+        if engine is not None or mpi_ranks is not None:
+            cfg = _with_engine(cfg, engine, mpi_ranks)
         if quick:
             cfg = cfg.quick()
         ex = cfg.executor
@@ -522,6 +534,20 @@ def calibrate(
             from demcal.report import build_report
 
             console.print(f"report: {build_report(out)}")
+
+
+def _with_engine(cfg, engine: str | None, mpi_ranks: int | None):
+    """The campaign on another engine (validated again: LIGGGHTS' limits)."""
+    from pydantic import ValidationError
+
+    from demcal.calibration.config import CampaignConfig
+    from demcal.errors import config_error_from_validation
+
+    update = {k: v for k, v in (("engine", engine), ("mpi_ranks", mpi_ranks)) if v is not None}
+    try:
+        return CampaignConfig.model_validate({**cfg.model_dump(), **update})
+    except ValidationError as err:
+        raise config_error_from_validation(err, "--engine/--mpi-ranks") from None
 
 
 @contextmanager

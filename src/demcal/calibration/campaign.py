@@ -83,6 +83,13 @@ class Campaign:
     def run(self) -> dict[str, Any]:
         self._t0 = time.perf_counter()
         c = self.config
+        # LIGGGHTS: its binary and version asked before anything runs (a missing one fails
+        # here, with how to install it); every stored run names it
+        self.engine_version = demcal.__version__
+        if c.engine == "liggghts":
+            from demcal.liggghts import version
+
+            self.engine_version = f"{version()} (demcal {demcal.__version__} deck)"
         measurements = load_measurements(c.measurements) if c.measurements else \
             builtin_measurements(c.material)
         props = derive_properties(measurements)
@@ -96,10 +103,16 @@ class Campaign:
             params = ContactParameters()
             log.info("no built-in interaction records for %s: starting values %s", name,
                      params.model_dump())
+        if c.engine == "liggghts":  # what LIGGGHTS refuses (moduli, rolling laws), said now
+            from demcal.liggghts import check_model
+
+            for experiment in EXPERIMENTS:
+                check_model(self._experiment(experiment).model(params))
         self._results = {
             "complete": False, "material": c.material, "wall_material": c.wall_material,
             "targets": targets, "stages": {}, "executor": self.executor.name,
-            "engine_version": demcal.__version__, "config": c.model_dump(mode="json"),
+            "engine": c.engine, "engine_version": self.engine_version,
+            "config": c.model_dump(mode="json"),
         }
         for stage, (experiment, name, key) in WALL_STAGES.items():
             if stage in c.skip:
@@ -342,7 +355,7 @@ class Campaign:
                     (self.out / "arrays").mkdir(exist_ok=True)
                     np.savez_compressed(self.out / "arrays" / f"{task.digest}.npz", **arrays)
                 self.store.record(task.digest, task.experiment, stage, task.params, task.seed,
-                                  task.config, demcal.__version__, result, wall, error)
+                                  task.config, self.engine_version, result, wall, error)
                 if error is None:
                     results[task.digest] = result
                     self.simulations += 1

@@ -106,6 +106,9 @@ class CampaignConfig(_Section):
     particle: ParticleConfig = ParticleConfig()
     experiments: dict[Literal["drop", "slide", "roll", "repose"], dict[str, Any]] = {}
     executor: ExecutorConfig = ExecutorConfig()
+    # the engine every test runs on: demcal's own, or LIGGGHTS on mpi_ranks MPI ranks each
+    engine: Literal["builtin", "liggghts"] = "builtin"
+    mpi_ranks: Annotated[int, Field(ge=1, le=4096)] = 1
 
     @model_validator(mode="after")
     def _stages(self) -> CampaignConfig:
@@ -114,13 +117,22 @@ class CampaignConfig(_Section):
             raise ValueError(f"skip {bad}: allowed {', '.join(STAGES)}")
         if self.material == "measurements" and not self.measurements:
             raise ValueError('material = "measurements" needs a measurements file')
+        if self.engine == "builtin" and self.mpi_ranks != 1:
+            raise ValueError(f"mpi_ranks = {self.mpi_ranks}: MPI is for engine = 'liggghts'")
+        if self.engine == "liggghts":  # LIGGGHTS refuses e <= 0.05: said before any run
+            for name, low in (("wall.restitution.start", self.wall.restitution.start),
+                              ("particle.restitution", self.particle.restitution[0])):
+                if low <= 0.05:
+                    raise ValueError(f"{name} = {low}: LIGGGHTS needs restitution > 0.05")
         return self
 
     def experiment_config(self, name: str) -> dict[str, Any]:
         extra = {"image_method": True} if (name == "repose" and
                                            self.particle.angle_method == "photo") else {}
-        return {"material": self.material, "wall_material": self.wall_material, **extra,
-                **self.experiments.get(name, {})}
+        run = {"engine": self.engine, **({"mpi_ranks": self.mpi_ranks}
+                                          if self.engine == "liggghts" else {})}
+        return {"material": self.material, "wall_material": self.wall_material, **run,
+                **extra, **self.experiments.get(name, {})}
 
     def quick(self) -> CampaignConfig:
         """The same chain, fewer and coarser runs: 4-level sweeps without replicates, faster
@@ -164,6 +176,10 @@ wall_material = "acrylic"
 seed = 0
 skip = []                        # any of: wall_restitution, wall_static_friction,
                                  #         wall_rolling_friction, particle
+
+engine = "builtin"               # or "liggghts" (the Debian package; its rolling laws:
+                                 # epsd by default, cdt_relative, epsd2)
+# mpi_ranks = 4                  # LIGGGHTS: MPI ranks per simulation
 
 [targets]                        # default: the means of the bench measurements
 # rebound_height_mm = 59.93

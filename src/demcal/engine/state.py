@@ -141,6 +141,15 @@ class ParticleState:
         """Spheres that left the simulation's bounds."""
         return self.body == -2
 
+    def moving_energy(self) -> float:
+        """Kinetic energy of the free spheres' translation and rotation about horizontal
+        axes [J]: what moves a pile. A sphere spinning about the vertical in place (which
+        rolling laws that remove torsion never slow) does not count."""
+        f = self.free
+        w = self.angular_velocity[f]
+        return float(0.5 * (np.sum(self.mass[f] * np.sum(self.velocity[f] ** 2, axis=1))
+                            + np.sum(self.inertia[f] * (w[:, 0] ** 2 + w[:, 1] ** 2))))
+
     def kinetic_energy(self) -> float:
         """Translational plus rotational kinetic energy of free spheres and clumps [J]."""
         f = self.free

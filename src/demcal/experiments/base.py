@@ -9,10 +9,10 @@ import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Annotated, Any, ClassVar
+from typing import Annotated, Any, ClassVar, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
@@ -30,6 +30,12 @@ PAPER_SYMBOLS = {
 }
 
 Observer = tuple[int, Callable[[Simulation], None]]  # (every n steps, fn(sim))
+
+# The rolling laws each engine runs; the first is its default.
+ROLLING_MODELS = {"builtin": ("standard", "cdt_relative", "epsd"),
+                  "liggghts": ("epsd", "cdt_relative", "epsd2")}
+# Config fields that say how to run, not what: left out of a run's digest.
+RUN_ONLY = {"engine", "mpi_ranks"}
 
 
 class ContactParameters(BaseModel):
@@ -76,15 +82,39 @@ class ContactParameters(BaseModel):
 class ExperimentConfig(BaseModel):
     """Settings common to every experiment. ``time_step_s``: None = 20 % Rayleigh.
     ``zero_ignored``: set to 0 the parameters the paper zeroes in this test (its
-    ``ignored`` list), as the paper does "to avoid interference"."""
+    ``ignored`` list), as the paper does "to avoid interference". ``engine``: demcal's own
+    (``builtin``) or ``liggghts`` (on ``mpi_ranks`` MPI ranks). ``rolling_model``: by
+    default ``standard`` (EDEM's, the paper's) on the built-in engine and ``epsd`` on
+    LIGGGHTS, which has no standard law (``ROLLING_MODELS``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
     material: str = "soybean_sn29"
     wall_material: str = "acrylic"
-    rolling_model: str = "standard"
+    engine: Literal["builtin", "liggghts"] = "builtin"
+    mpi_ranks: Annotated[int, Field(ge=1, le=4096)] = 1
+    rolling_model: str | None = None  # None: the engine's default (always set after)
     time_step_s: Annotated[float, Field(gt=0)] | None = None
     zero_ignored: bool = True
+
+    @model_validator(mode="before")
+    @classmethod
+    def _engine_rolling(cls, raw: Any) -> Any:
+        if not isinstance(raw, dict):
+            return raw
+        engine = raw.get("engine", "builtin")
+        allowed = ROLLING_MODELS.get(engine)
+        if allowed is None:
+            return raw  # the Literal names the allowed engines
+        if raw.get("rolling_model") is None:
+            raw = {**raw, "rolling_model": allowed[0]}
+        if raw["rolling_model"] not in allowed:
+            raise ValueError(f"rolling_model = {raw['rolling_model']!r}: engine = {engine!r} "
+                             f"runs {', '.join(allowed)}")
+        if engine == "builtin" and raw.get("mpi_ranks", 1) != 1:
+            raise ValueError(f"mpi_ranks = {raw['mpi_ranks']}: MPI is for engine = "
+                             "'liggghts'; the built-in engine runs on threads")
+        return raw
 
 
 @dataclass(frozen=True)
@@ -124,6 +154,7 @@ class Experiment(ABC):
     name: ClassVar[str]
     Config: ClassVar[type[ExperimentConfig]]
     ignored: ClassVar[tuple[str, ...]] = ()  # friction parameters the paper zeroes here
+    protocol: ClassVar[int] = 1  # raised when a test's procedure changes (a new digest)
 
     def __init__(self, config: ExperimentConfig | dict[str, Any] | None = None, **overrides):
         if isinstance(config, ExperimentConfig):
@@ -152,11 +183,22 @@ class Experiment(ABC):
             return params.model_copy(update=dict.fromkeys(self.ignored, 0.0))
         return params
 
+    def engine_version(self) -> str:
+        """What simulates: demcal's version, and LIGGGHTS' (asked of the binary) with it."""
+        if self.config.engine == "liggghts":
+            from demcal.liggghts import version
+
+            return f"{version()} (demcal {demcal.__version__} deck)"
+        return demcal.__version__
+
     def digest(self, params: ContactParameters, seed: int) -> str:
-        """SHA-256 of experiment, config, parameters, seed and engine version: a cache key."""
-        text = json.dumps({"experiment": self.name, "config": self.config.model_dump(),
-                           "params": params.model_dump(), "seed": seed,
-                           "engine": demcal.__version__}, sort_keys=True)
+        """SHA-256 of experiment, config, parameters, seed and engine version: a cache key
+        (how a run is spread, ``RUN_ONLY``, is not part of it)."""
+        key = {"experiment": self.name, "config": self.config.model_dump(exclude=RUN_ONLY),
+               "params": params.model_dump(), "seed": seed, "engine": self.engine_version()}
+        if self.protocol > 1:  # protocol 1 keeps the digests of before it was counted
+            key["protocol"] = self.protocol
+        text = json.dumps(key, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 
     def run(self, params: ContactParameters | None = None, seed: int = 0,
@@ -167,10 +209,16 @@ class Experiment(ABC):
         if not isinstance(seed, int | np.integer) or seed < 0:
             raise ConfigError(f"seed = {seed!r}: must be an integer >= 0")
         t0 = time.perf_counter()
-        values, n, sim, arrays = self._run(params, int(seed), list(observers))
+        if self.config.engine == "liggghts":
+            if observers:
+                raise ConfigError(f"{self.name}: observers (snapshots, VTK) watch the built-in "
+                                  "engine; with engine = 'liggghts' use its dumps")
+            values, n, sim, arrays = self._run_liggghts(params, int(seed))
+        else:
+            values, n, sim, arrays = self._run(params, int(seed), list(observers))
         return Result(self.name, values, n, sim.time, sim.step, time.perf_counter() - t0,
                       int(seed), params, self.config.model_dump(), self.digest(params, seed),
-                      arrays=arrays)
+                      engine_version=self.engine_version(), arrays=arrays)
 
     def replicates(self, params: ContactParameters | None = None, count: int = 3,
                    seed: int = 0) -> list[Result]:
@@ -183,6 +231,17 @@ class Experiment(ABC):
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]
              ) -> tuple[dict[str, Any], int, Simulation, dict[str, np.ndarray]]:
         ...
+
+    @abstractmethod
+    def _run_liggghts(self, params: ContactParameters, seed: int
+                      ) -> tuple[dict[str, Any], int, Any, dict[str, np.ndarray]]:
+        """The same set-up and measurement, simulated by LIGGGHTS (``demcal.liggghts``)."""
+
+    def _deck(self, params: ContactParameters, state, walls, gravity, **options):
+        from demcal.liggghts import Deck
+
+        return Deck(self.model(params), state, walls, gravity, dt=self.config.time_step_s,
+                    **options)
 
     def _simulation(self, params: ContactParameters, state, walls, gravity, observers,
                     **options) -> Simulation:

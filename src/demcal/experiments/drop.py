@@ -15,10 +15,12 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
+import numpy as np
 from pydantic import Field
 
 from demcal import units
 from demcal.engine.state import ParticleState
+from demcal.errors import DemcalError
 from demcal.experiments.base import ContactParameters, Experiment, ExperimentConfig, Observer
 from demcal.geometry.walls import Plane
 
@@ -39,39 +41,71 @@ class DropTest(Experiment):
     ignored = ("wall_static_friction", "wall_rolling_friction", "static_friction",
                "rolling_friction")
 
-    def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
+    def _setup(self):
         c = self.config
         d = c.diameter_mm * units.MM if c.diameter_mm else self.particle.particle.diameter
-        radius = 0.5 * d
-        height = c.release_height_mm * units.MM
+        radius, height = 0.5 * d, c.release_height_mm * units.MM
         state = ParticleState.spheres([[0.0, 0.0, radius + height]], radius,
                                       self.particle.density)
         plate = Plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), self.wall.name)
+        # free fall up to a few steps before the plate, in one run
+        return state, plate, radius, height, math.sqrt(2.0 * height / G)
+
+    def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
+        state, plate, radius, _, fall = self._setup()
         sim = self._simulation(params, state, [plate], (0.0, 0.0, -G), observers)
-
-        def gap_speed2():  # squared speed the free flight has at the touching height
-            z, vz = state.position[0, 2], state.velocity[0, 2]
-            return vz * vz + 2.0 * G * (z - radius)
-
-        # free fall up to a few steps before the plate, in one compiled run
-        fall = math.sqrt(2.0 * height / G)
         sim.run(max(int(fall / sim.dt) - 5, 0))
-        v_in2 = gap_speed2()
-        while sim.wall_contacts().i.size == 0:  # step to the first touch
-            v_in2 = gap_speed2()
+        z, vz = [state.position[0, 2]], [state.velocity[0, 2]]  # a sample every step
+        while not (z[-1] >= radius and vz[-1] >= 0.0 and min(z) < radius):
             sim.run(1)
-        steps = 0
-        while sim.wall_contacts().i.size or state.velocity[0, 2] < 0.0:
-            sim.run(1)
-            steps += 1
-            if steps > 100_000:
-                raise RuntimeError("drop: the contact did not end within 100,000 steps")
-        v_out2 = gap_speed2()
-        rebound = v_out2 / (2.0 * G)
+            z.append(state.position[0, 2])
+            vz.append(state.velocity[0, 2])
+            if len(z) > 100_000:
+                raise DemcalError("drop: the contact did not end within 100,000 steps")
+        values = rebound(np.array(z), np.array(vz), radius)
         # run on to the apex so the simulated time and any observers cover the rebound
         sim.run(int(state.velocity[0, 2] / G / sim.dt))
-        e = math.sqrt(v_out2 / v_in2)
-        values = {"rebound_height_m": float(rebound),
-                  "rebound_height_mm": float(rebound / units.MM), "restitution": float(e),
-                  "impact_speed_m_s": float(math.sqrt(v_in2)), "contact_steps": steps}
         return values, 1, sim, {}
+
+    def _run_liggghts(self, params: ContactParameters, seed: int):
+        state, plate, radius, height, fall = self._setup()
+        half = 5 * radius
+        deck = self._deck(params, state, [plate], (0.0, 0.0, -G),
+                          bounds=((-half, -half, -radius), (half, half, height + 4 * radius)))
+        deck.run(max(int(fall / deck.dt) - 5, 0))
+        deck.dump("flight", 1)
+        deck.lines += ["variable z1 equal z[1]", "variable vz1 equal vz[1]"]
+        # after the impact: above the plate and rising (before it, vz < 0 throughout)
+        deck.run_until(f"${{z1}} >= {radius!r} && ${{vz1}} >= 0.0", 10, 100_000, "rebound")
+        out = deck.execute(self.config.mpi_ranks)
+        if not out.printed.get("rebound"):
+            raise DemcalError("drop: the contact did not end within 100,000 steps (LIGGGHTS)")
+        frames = out.dumps["flight"]
+        z = np.array([f["z"][0] for f in frames])
+        vz = np.array([f["vz"][0] for f in frames])
+        return rebound(z, vz, radius), 1, out, {}
+
+
+def rebound(z: np.ndarray, vz: np.ndarray, radius: float) -> dict:
+    """Rebound height and restitution from samples, every step, of the sphere's height
+    ``z`` and vertical velocity ``vz``, from before the impact on the plate z = 0 to after
+    it: the free flight's speed at the touching height before (the last sample before the
+    first touch) and after (the first sample clear of the plate and rising)."""
+    touching = z < radius
+    if not touching.any() or touching[0]:
+        raise DemcalError("drop: the samples do not start before the impact")
+    first = int(np.argmax(touching))
+    clear = ~touching & (vz >= 0.0)
+    clear[:first] = False
+    if not clear.any():
+        raise DemcalError("drop: the samples end before the contact does")
+    last = int(np.argmax(clear))
+
+    def speed2(k):  # squared speed the free flight has at the touching height
+        return vz[k] ** 2 + 2.0 * G * (z[k] - radius)
+
+    v_in2, v_out2 = speed2(first - 1), speed2(last)
+    height = v_out2 / (2.0 * G)
+    return {"rebound_height_m": float(height), "rebound_height_mm": float(height / units.MM),
+            "restitution": float(math.sqrt(v_out2 / v_in2)),
+            "impact_speed_m_s": float(math.sqrt(v_in2)), "contact_steps": last - first}

@@ -65,35 +65,77 @@ class RollConfig(TiltConfig):
 
 
 class _TiltTest(Experiment):
-    """The ramp shared by the slide and roll tests."""
+    """The ramp shared by the slide and roll tests. A subclass gives the body (``_state``),
+    the signal its criterion watches (``_signal`` on the built-in engine, ``_liggghts_signal``
+    as a LIGGGHTS formula: the same quantity) and the threshold; ``onset`` decides."""
 
-    def _ramp(self, params: ContactParameters, state: ParticleState, observers: list[Observer],
-              moved) -> tuple[float, object]:
-        """Tilt until ``moved(sim)`` holds; returns (onset angle [deg], simulation)."""
+    threshold: float  # SI, set by the subclass from its config
+    relative: bool  # the signal counts from its value at the start of the tilt (else from 0)
+
+    def _check(self) -> None:
         c = self.config
         if c.max_angle_deg <= c.start_angle_deg:
             raise self._bad("max_angle_deg", c.max_angle_deg, "must exceed start_angle_deg "
                             f"= {c.start_angle_deg}")
 
-        def angle(t):  # degrees
-            return c.start_angle_deg + c.tilt_rate_deg_s * max(t - c.settle_s, 0.0)
+    def angle(self, t: float) -> float:
+        """The plate's tilt [deg] at time ``t``."""
+        c = self.config
+        return c.start_angle_deg + c.tilt_rate_deg_s * max(t - c.settle_s, 0.0)
+
+    def _every(self, dt: float) -> int:
+        """Steps between two checks of the criterion."""
+        return max(int(1.0 / (SAMPLES_PER_DEGREE * self.config.tilt_rate_deg_s) / dt), 1)
+
+    def _plate(self) -> Plane:
+        return Plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), self.wall.name)
+
+    def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
+        self._check()
+        c, state = self.config, self._state()
 
         def gravity(t):
-            a = math.radians(angle(t))
+            a = math.radians(self.angle(t))
             return G * math.sin(a), 0.0, -G * math.cos(a)
 
-        plate = Plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), self.wall.name)
-        sim = self._simulation(params, state, [plate], gravity, observers)
+        sim = self._simulation(params, state, [self._plate()], gravity, observers)
         sim.run(int(c.settle_s / sim.dt))
-        moved(sim, reset=True)
-        every = max(int(1.0 / (SAMPLES_PER_DEGREE * c.tilt_rate_deg_s) / sim.dt), 1)
-        while angle(sim.time) < c.max_angle_deg:
+        reference = self._signal(sim) if self.relative else 0.0
+        every = self._every(sim.dt)
+        while self.angle(sim.time) < c.max_angle_deg:
             sim.run(every)
-            if moved(sim):
-                return angle(sim.time), sim
-        raise NoOnsetError(f"{self.name}: no onset up to max_angle_deg = {c.max_angle_deg} "
-                           f"(start {c.start_angle_deg} deg, {c.tilt_rate_deg_s} deg/s); check "
-                           "the friction parameters or raise max_angle_deg")
+            if onset(self._signal(sim), reference, self.threshold):
+                return self._values(self.angle(sim.time)), state.n, sim, {}
+        raise self._no_onset()
+
+    def _run_liggghts(self, params: ContactParameters, seed: int):
+        self._check()
+        c, state = self.config, self._state()
+        theta = (f"({c.start_angle_deg!r}+{c.tilt_rate_deg_s!r}*(v_t>{c.settle_s!r})*"
+                 f"(v_t-{c.settle_s!r}))*PI/180")
+        deck = self._deck(params, state, [self._plate()],
+                          (G, f"sin({theta})", "0.0", f"-cos({theta})"),
+                          bounds=((-0.1, -0.03, -0.01), (0.1, 0.03, 0.03)))
+        deck.run(int(c.settle_s / deck.dt))
+        signal = self._liggghts_signal()
+        deck.lines += [f"variable signal equal {signal}",  # $(): evaluated now, a constant
+                       f"variable reference equal {f'$({signal})' if self.relative else 0.0}"]
+        every = self._every(deck.dt)
+        ramp = (c.max_angle_deg - c.start_angle_deg) / c.tilt_rate_deg_s
+        deck.run_until(f"$(v_signal-v_reference) > {self.threshold!r}", every,
+                       int(ramp / deck.dt) + every, "onset",
+                       lines_each=(deck.row("ramp", "step", "v_signal", "v_reference"),))
+        out = deck.execute(self.config.mpi_ranks)
+        for step, value, reference in out.series.get("ramp", ()):
+            if onset(value, reference, self.threshold):
+                return self._values(self.angle(step * deck.dt)), state.n, out, {}
+        raise self._no_onset()
+
+    def _no_onset(self) -> NoOnsetError:
+        c = self.config
+        return NoOnsetError(f"{self.name}: no onset up to max_angle_deg = {c.max_angle_deg} "
+                            f"(start {c.start_angle_deg} deg, {c.tilt_rate_deg_s} deg/s); check "
+                            "the friction parameters or raise max_angle_deg")
 
     def _bad(self, name, value, what):
         return ConfigError(f"{self.name} config: {name} = {value}: {what}")
@@ -103,46 +145,64 @@ class _TiltTest(Experiment):
         return d * units.MM if d else self.particle.particle.diameter
 
 
+def onset(signal: float, reference: float, threshold: float) -> bool:
+    """The criterion of both tests: the watched quantity has risen by more than
+    ``threshold`` above its value when the tilt started."""
+    return bool(signal - reference > threshold)
+
+
 class InclineSlideTest(_TiltTest):
     name = "slide"
     Config = SlideConfig
     # the paper zeroes rolling friction here; kept, EDEM's standard rolling torque on the
     # members of the sliding plate delays the slide (0.38 deg at A3 = 0.0361, validation.md)
     ignored = ("wall_rolling_friction", "static_friction", "rolling_friction")
+    relative = True
 
-    def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
+    @property
+    def threshold(self) -> float:
+        return self.config.threshold_mm * units.MM
+
+    def _state(self) -> ParticleState:
         c, d = self.config, self._diameter()
         plate = ClumpTemplate.grid(c.beans_x, c.beans_y, d)
         # resting on the plate with a hair of overlap, so it starts in contact
-        state = ParticleState.clumped(plate, [[0.0, 0.0, 0.5 * d * 0.999]], self.particle.density)
-        start = {}
+        return ParticleState.clumped(plate, [[0.0, 0.0, 0.5 * d * 0.999]], self.particle.density)
 
-        def moved(sim, reset=False):
-            x = sim.state.clumps.position[0, 0]
-            if reset:
-                start["x"] = x
-            return x - start["x"] > c.threshold_mm * units.MM
+    def _signal(self, sim) -> float:  # the plate's position down the slope
+        return float(sim.state.clumps.position[0, 0])
 
-        onset, sim = self._ramp(params, state, observers, moved)
-        values = {"slide_angle_deg": float(onset), "slide_angle_rad": math.radians(onset),
-                  "tilt_rate_deg_s": c.tilt_rate_deg_s, "criterion": f"{c.threshold_mm} mm"}
-        return values, state.n, sim, {}
+    def _liggghts_signal(self) -> str:
+        return "xcm(all,x)"
+
+    def _values(self, angle: float) -> dict:
+        c = self.config
+        return {"slide_angle_deg": float(angle), "slide_angle_rad": math.radians(angle),
+                "tilt_rate_deg_s": c.tilt_rate_deg_s, "criterion": f"{c.threshold_mm} mm"}
 
 
 class InclineRollTest(_TiltTest):
     name = "roll"
     Config = RollConfig
     ignored = ("static_friction", "rolling_friction")
+    relative = False
 
-    def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
-        c, d = self.config, self._diameter()
-        state = ParticleState.spheres([[0.0, 0.0, 0.5 * d * 0.999]], 0.5 * d,
-                                      self.particle.density)
+    @property
+    def threshold(self) -> float:
+        return self.config.threshold_mm_s * units.MM
 
-        def moved(sim, reset=False):
-            return bool(np.asarray(sim.state.velocity)[0, 0] > c.threshold_mm_s * units.MM)
+    def _state(self) -> ParticleState:
+        d = self._diameter()
+        return ParticleState.spheres([[0.0, 0.0, 0.5 * d * 0.999]], 0.5 * d,
+                                     self.particle.density)
 
-        onset, sim = self._ramp(params, state, observers, moved)
-        values = {"roll_angle_deg": float(onset), "roll_angle_rad": math.radians(onset),
-                  "tilt_rate_deg_s": c.tilt_rate_deg_s, "criterion": f"{c.threshold_mm_s} mm/s"}
-        return values, 1, sim, {}
+    def _signal(self, sim) -> float:  # the sphere's speed down the slope
+        return float(np.asarray(sim.state.velocity)[0, 0])
+
+    def _liggghts_signal(self) -> str:
+        return "vx[1]"
+
+    def _values(self, angle: float) -> dict:
+        c = self.config
+        return {"roll_angle_deg": float(angle), "roll_angle_rad": math.radians(angle),
+                "tilt_rate_deg_s": c.tilt_rate_deg_s, "criterion": f"{c.threshold_mm_s} mm/s"}

@@ -3,14 +3,15 @@ acrylic plate, 22.5 degrees on the bench).
 
 1. Fill: spheres are inserted (seeded random sequential addition) into a column
    ``fill_column`` times the cylinder's height, standing on the plate inside a sleeve of
-   that height, and settle (kinetic energy per particle below ``settle_energy_j``); the
+   that height, and settle (kinetic energy per particle below ``settle_energy_j``: of
+   translation and of rotation about horizontal axes, ``ParticleState.moving_energy``); the
    spheres whose centres lie above the rim are struck off, as a bench user levels the
    cylinder. If the bed falls short of the rim by more than a diameter, another column is
    poured on top (up to ``max_fill_rounds``). The count is reported.
 2. Lift: a simulation with the cylinder of its real height (the bed keeps its positions and
    starts at rest) lifts it at ``lift_speed_m_s`` until its bottom edge clears the highest
    sphere top by ``clearance_mm``.
-3. Settle: until the kinetic energy per particle falls below ``settle_energy_j``, checked
+3. Settle: until that kinetic energy per particle falls below ``settle_energy_j``, checked
    every 0.01 s; after ``settle_cap_s`` without that, ``PileNotSettledError`` (carrying the
    positions) rather than a measurement of a moving pile.
 4. Measure: ``demcal.experiments.angle.repose_angle`` from x, y, -x and -y; with
@@ -73,16 +74,22 @@ class ReposeConfig(ExperimentConfig):
 class CylinderLiftReposeTest(Experiment):
     name = "repose"
     Config = ReposeConfig
+    protocol = 2  # 2: settled by the energy that moves the pile (spin about z left out)
 
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
-        c = self.config
-        r_cyl, h_cyl = 0.5 * c.cylinder_diameter_mm * units.MM, c.cylinder_height_mm * units.MM
-        pos, rad, rounds = self._fill(params, seed, observers, r_cyl, h_cyl)
-        n_filled = len(rad)
+        def settle_fill(pos, rad, sleeve, top, rounds):
+            state = ParticleState.spheres(pos, rad, self.particle.density)
+            sim = self._simulation(params, state, [self._plate(), sleeve], (0.0, 0.0, -G),
+                                   observers, bounds=self._bounds(top))
+            self._settle(sim, f"while filling (round {rounds})")
+            keep = ~state.removed
+            return state.position[keep], state.radius[keep]
+
+        pos, rad, rounds = self._fill(seed, settle_fill)
         state = ParticleState.spheres(pos, rad, self.particle.density)
-        cylinder = Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), r_cyl, h_cyl, self.wall.name)
+        c, cylinder = self.config, self._cylinder()
         sim = self._simulation(params, state, [self._plate(), cylinder], (0.0, 0.0, -G),
-                               observers, bounds=self._bounds(h_cyl))
+                               observers, bounds=self._bounds(cylinder.height))
         sim.set_wall_velocity(1, (0.0, 0.0, c.lift_speed_m_s))
         check = max(int(CHECK_EVERY_S / sim.dt), 1)
         lift_time = 0.0
@@ -93,31 +100,54 @@ class CylinderLiftReposeTest(Experiment):
             if c.lift_speed_m_s * lift_time > tops.max() + c.clearance_mm * units.MM:
                 break
         sim.set_wall_velocity(1, (0.0, 0.0, 0.0))
-        settle_time = self._settle(sim, c.settle_cap_s, "after the lift")
+        settle_time = self._settle(sim, "after the lift")
         keep = ~state.removed
-        angle = repose_angle(state.position[keep], state.radius[keep])
-        values = {
-            "repose_angle_deg": angle.mean, "repose_angle_rad": float(np.radians(angle.mean)),
-            "repose_angle_by_direction_deg": angle.by_direction,
-            "repose_angle_std_deg": angle.std,
-            "pile_height_mm": angle.height / units.MM,
-            "n_filled": n_filled, "n_on_plate": int(keep.sum()), "fill_rounds": rounds,
-            "lift_speed_m_s": c.lift_speed_m_s, "lift_time_s": lift_time,
-            "settle_time_s": settle_time,
-        }
-        if c.image_method:  # the bench photos' method on silhouettes of the same pile
-            from demcal.imaging import PhotoError
-            from demcal.imaging.render import image_repose_angle
+        values, arrays = self._measure(state.position[keep], state.radius[keep])
+        values.update(n_filled=len(rad), fill_rounds=rounds, lift_time_s=lift_time,
+                      settle_time_s=settle_time)
+        return values, len(rad), sim, arrays
 
-            try:
-                image = image_repose_angle(state.position[keep], state.radius[keep])
-                values["repose_angle_image_deg"] = image["angle_deg"]
-                values["repose_angle_image_by_view_deg"] = image["by_view_deg"]
-            except PhotoError as err:  # a monolayer has no flanks to photograph
-                values["repose_angle_image_deg"] = 0.0
-                values["repose_angle_image_error"] = str(err)
-        arrays = {"position": state.position[keep].copy(), "radius": state.radius[keep].copy()}
-        return values, n_filled, sim, arrays
+    def _run_liggghts(self, params: ContactParameters, seed: int):
+        c, ranks = self.config, self.config.mpi_ranks
+
+        def settle_fill(pos, rad, sleeve, top, rounds):
+            state = ParticleState.spheres(pos, rad, self.particle.density)
+            deck = self._deck(params, state, [self._plate(), sleeve], (0.0, 0.0, -G),
+                              bounds=self._bounds(top))
+            self._settle_deck(deck, "fill")
+            out = deck.execute(ranks)
+            self._check_settled(out, "fill", f"while filling (round {rounds})")
+            frame = out.final()
+            return self._positions(frame), frame["radius"]
+
+        pos, rad, rounds = self._fill(seed, settle_fill)
+        state = ParticleState.spheres(pos, rad, self.particle.density)
+        cylinder = self._cylinder()
+        deck = self._deck(params, state, [self._plate(), cylinder], (0.0, 0.0, -G),
+                          bounds=self._bounds(cylinder.height))
+        check = max(int(CHECK_EVERY_S / deck.dt), 1)
+        deck.move_wall(1, (0.0, 0.0, c.lift_speed_m_s))
+        # lifted: how far the cylinder has risen (the deck starts at step 0)
+        deck.lines += [f"variable top atom z+{deck.radius_formula()}",
+                       "compute top all reduce max v_top",
+                       f"variable lifted equal {c.lift_speed_m_s!r}*step*dt"]
+        deck.thermo("c_top")
+        clear = c.clearance_mm * units.MM
+        lift_cap = int(10 * cylinder.height / c.lift_speed_m_s / deck.dt)
+        deck.run_until(f"${{lifted}} > $(c_top+{clear!r})", check, lift_cap, "lift")
+        deck.move_wall(1, (0.0, 0.0, 0.0))
+        self._settle_deck(deck, "settle")
+        out = deck.execute(ranks)
+        if not out.printed.get("lift"):
+            raise DemcalError(f"repose: the cylinder did not clear the pile within "
+                              f"{lift_cap * deck.dt:.3g} s of lift (LIGGGHTS)")
+        self._check_settled(out, "settle", "after the lift")
+        frame = out.final()
+        values, arrays = self._measure(self._positions(frame), frame["radius"])
+        lift, settled = out.printed["lift_step"], out.printed["settle_step"]
+        values.update(n_filled=len(rad), fill_rounds=rounds, lift_time_s=lift * deck.dt,
+                      settle_time_s=(settled - lift) * deck.dt)
+        return values, len(rad), out, arrays
 
     # ------------------------------------------------------------------ stages
 
@@ -129,9 +159,17 @@ class CylinderLiftReposeTest(Experiment):
         return SizeDistribution.normal(d, std, clip=2.0) if std > 0 else \
             SizeDistribution.constant(d)
 
-    def _fill(self, params, seed, observers, r_cyl, h_cyl):
-        """Pour and settle columns into a sleeve until the bed reaches the rim; strike off."""
+    def _cylinder(self) -> Cylinder:
         c = self.config
+        return Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.5 * c.cylinder_diameter_mm * units.MM,
+                        c.cylinder_height_mm * units.MM, self.wall.name)
+
+    def _fill(self, seed, settle):
+        """Pour columns into a sleeve until the bed reaches the rim; strike off.
+        ``settle(pos, rad, sleeve, top, round)`` settles a poured bed on an engine and
+        returns the positions and radii left in the box."""
+        c = self.config
+        r_cyl, h_cyl = self._cylinder().radius, self._cylinder().height
         sizes = self._sizes()
         rng = np.random.SeedSequence(seed)
         pos, rad = np.zeros((0, 3)), np.zeros(0)
@@ -144,14 +182,11 @@ class CylinderLiftReposeTest(Experiment):
                                               seed=int(rng.spawn(1)[0].generate_state(1)[0]),
                                               avoid=(pos, rad) if len(rad) else None)
             pos, rad = np.vstack([pos, new_pos]), np.concatenate([rad, new_rad])
-            state = ParticleState.spheres(pos, rad, self.particle.density)
             sleeve = Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), r_cyl,
                               top + c.fill_column * h_cyl + 2 * r_max, self.wall.name)
-            sim = self._simulation(params, state, [self._plate(), sleeve], (0.0, 0.0, -G),
-                                   observers, bounds=self._bounds(top + c.fill_column * h_cyl))
-            self._settle(sim, c.settle_cap_s, f"while filling (round {rounds})")
-            keep = ~state.removed & (state.position[:, 2] <= h_cyl)
-            pos, rad = state.position[keep].copy(), state.radius[keep].copy()
+            pos, rad = settle(pos, rad, sleeve, top + c.fill_column * h_cyl, rounds)
+            keep = pos[:, 2] <= h_cyl  # strike off
+            pos, rad = pos[keep].copy(), rad[keep].copy()
             top = float((pos[:, 2] + rad).max()) if len(rad) else 0.0
             if top >= h_cyl - 2 * r_max:
                 return pos, rad, rounds
@@ -159,24 +194,70 @@ class CylinderLiftReposeTest(Experiment):
                           f"{c.cylinder_height_mm} mm cylinder after max_fill_rounds = "
                           f"{c.max_fill_rounds}; raise it or fill_column")
 
-    def _settle(self, sim: Simulation, cap: float, when: str) -> float:
-        """Run until the kinetic energy per particle is below the threshold; its time [s]."""
+    def _measure(self, position: np.ndarray, radius: np.ndarray):
+        """The angle of the settled pile (and, with ``image_method``, the photo method's)."""
+        c = self.config
+        angle = repose_angle(position, radius)
+        values = {
+            "repose_angle_deg": angle.mean, "repose_angle_rad": float(np.radians(angle.mean)),
+            "repose_angle_by_direction_deg": angle.by_direction,
+            "repose_angle_std_deg": angle.std,
+            "pile_height_mm": angle.height / units.MM,
+            "n_on_plate": len(radius), "lift_speed_m_s": c.lift_speed_m_s,
+        }
+        if c.image_method:  # the bench photos' method on silhouettes of the same pile
+            from demcal.imaging import PhotoError
+            from demcal.imaging.render import image_repose_angle
+
+            try:
+                image = image_repose_angle(position, radius)
+                values["repose_angle_image_deg"] = image["angle_deg"]
+                values["repose_angle_image_by_view_deg"] = image["by_view_deg"]
+            except PhotoError as err:  # a monolayer has no flanks to photograph
+                values["repose_angle_image_deg"] = 0.0
+                values["repose_angle_image_error"] = str(err)
+        return values, {"position": position.copy(), "radius": radius.copy()}
+
+    def _settle(self, sim: Simulation, when: str) -> float:
+        """Run until the moving energy per particle is below the threshold; its time [s]."""
         state, c = sim.state, self.config
         check = max(int(CHECK_EVERY_S / sim.dt), 1)
         start = sim.time
         while True:
             sim.run(check)
             left = int((~state.removed).sum())
-            energy = state.kinetic_energy() / max(left, 1)
+            energy = state.moving_energy() / max(left, 1)
             if energy < c.settle_energy_j:
                 return sim.time - start
-            if sim.time - start > cap:
+            if sim.time - start > c.settle_cap_s:
                 keep = ~state.removed
-                raise PileNotSettledError(
-                    f"repose: the pile still moves {when}: kinetic energy {energy:.3g} J per "
-                    f"particle after settle_cap_s = {cap} s (settle_energy_j = "
-                    f"{c.settle_energy_j:g}); raise settle_cap_s or check the parameters",
-                    state.position[keep].copy(), state.radius[keep].copy())
+                raise self._not_settled(when, energy, state.position[keep],
+                                        state.radius[keep])
+
+    def _settle_deck(self, deck, label: str) -> None:
+        c = self.config
+        check = max(int(CHECK_EVERY_S / deck.dt), 1)
+        deck.settle(c.settle_energy_j, check, int(c.settle_cap_s / deck.dt) + check, label)
+        deck.print_value(f"{label}_energy", "v_kepp")
+        deck.write_final()
+
+    def _check_settled(self, out, label: str, when: str) -> None:
+        if not out.printed.get(label):
+            frame = out.final()
+            raise self._not_settled(when, out.printed[f"{label}_energy"],
+                                    self._positions(frame), frame["radius"])
+
+    def _not_settled(self, when, energy, position, radius) -> PileNotSettledError:
+        c = self.config
+        return PileNotSettledError(
+            f"repose: the pile still moves {when}: kinetic energy {energy:.3g} J per "
+            f"particle after settle_cap_s = {c.settle_cap_s} s (settle_energy_j = "
+            f"{c.settle_energy_j:g}); raise settle_cap_s or check the parameters",
+            position.copy(), radius.copy())
+
+    @staticmethod
+    def _positions(frame) -> np.ndarray:
+        return np.column_stack([frame["x"], frame["y"], frame["z"]])
 
     def _plate(self) -> Plate:
         size = self.config.plate_size_mm * units.MM

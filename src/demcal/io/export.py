@@ -21,14 +21,14 @@ from pydantic import BaseModel, ValidationError
 import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.errors import ConfigError, DemcalError
-from demcal.experiments.base import ContactParameters
+from demcal.experiments.base import ROLLING_MODELS, ContactParameters
+from demcal.liggghts.deck import material_lines
 from demcal.materials import Interaction, Material, load_material
 
 FORMAT = "demcal-calibration"
 ENGINES = ("liggghts", "yade", "edem", "json")
 SUFFIX = {"liggghts": ".liggghts", "yade": ".py", "edem": ".csv", "json": ".json"}
-LIGGGHTS_ROLLING = {"standard": "cdt", "cdt_relative": "cdt", "epsd": "epsd"}
-EPSD_DAMPING = HertzMindlin.rolling_damping  # demcal's epsd dashpot ratio eta_r
+LIGGGHTS_ROLLING = {"standard": "cdt", "cdt_relative": "cdt", "epsd": "epsd", "epsd2": "epsd2"}
 LIGGGHTS_MIN_YOUNG = 5e6  # Pa: LIGGGHTS refuses softer materials
 LIGGGHTS_MIN_E = 0.05  # LIGGGHTS refuses restitution <= 0.05
 
@@ -47,7 +47,7 @@ class CalibratedSet(BaseModel):
     wall: Material
     particle_wall: Interaction
     particle_particle: Interaction
-    rolling_model: Literal["standard", "cdt_relative", "epsd"] = "standard"
+    rolling_model: Literal["standard", "cdt_relative", "epsd", "epsd2"] = "standard"
     complete: bool = True  # False: written from a campaign that had not finished
     source: str = ""
 
@@ -70,7 +70,9 @@ class CalibratedSet(BaseModel):
                                  else material)
         wall = load_material(cfg["wall_material"])
         wall_pair, pair = params.interactions(particle.name, wall.name)
-        rolling = cfg.get("experiments", {}).get("repose", {}).get("rolling_model", "standard")
+        engine = cfg.get("engine", "builtin")
+        rolling = (cfg.get("experiments", {}).get("repose", {}).get("rolling_model")
+                   or ROLLING_MODELS[engine][0])
         return cls(particle=particle, wall=wall, particle_wall=wall_pair,
                    particle_particle=pair, rolling_model=rolling,
                    complete=bool(r.get("complete", True)),
@@ -119,11 +121,6 @@ class CalibratedSet(BaseModel):
                 raise ExportError(f"liggghts: restitution of {'-'.join(inter.materials)} = "
                                   f"{inter.restitution:.4g}: LIGGGHTS needs 0.05 < e <= 1")
         roll = LIGGGHTS_ROLLING[self.rolling_model]
-
-        def matrix(attr: str) -> str:
-            v = {(i, j): getattr(x, attr) for i, j, x in self._pairs()}
-            return " ".join(_num(v[min(i, j), max(i, j)]) for i in (1, 2) for j in (1, 2))
-
         lines = [
             f"# {self._title()}",
             f"# atom type 1 = {p.name} (particles), 2 = {w.name} (walls); SI units.",
@@ -133,21 +130,10 @@ class CalibratedSet(BaseModel):
             lines.append("# Calibrated with EDEM's standard rolling friction (own angular "
                          "velocity, own contact radius); LIGGGHTS has no such model: cdt "
                          "(relative angular velocity) is the nearest; see docs/export.md.")
-        lines += [
-            f"fix m1 all property/global youngsModulus peratomtype {_num(p.youngs_modulus)} "
-            f"{_num(w.youngs_modulus)}",
-            f"fix m2 all property/global poissonsRatio peratomtype {_num(p.poisson_ratio)} "
-            f"{_num(w.poisson_ratio)}",
-            f"fix m3 all property/global coefficientRestitution peratomtypepair 2 "
-            f"{matrix('restitution')}",
-            f"fix m4 all property/global coefficientFriction peratomtypepair 2 "
-            f"{matrix('static_friction')}",
-            f"fix m5 all property/global coefficientRollingFriction peratomtypepair 2 "
-            f"{matrix('rolling_friction')}",
-        ]
-        if roll == "epsd":  # Ai et al.'s dashpot, as demcal's epsd
-            lines.append("fix m6 all property/global coefficientRollingViscousDamping "
-                         "peratomtypepair 2 " + " ".join([_num(EPSD_DAMPING)] * 4))
+        # the lines demcal's LIGGGHTS engine runs (epsd adds its dashpot ratio eta_r)
+        as_run = {"cdt": "cdt_relative"}.get(roll, roll)
+        lines += material_lines(HertzMindlin((p, w), (self.particle_particle,
+                                                      self.particle_wall), rolling=as_run))
         model = f"model hertz tangential history rolling_friction {roll}"
         lines += [
             f"pair_style gran {model}",
@@ -217,7 +203,8 @@ class CalibratedSet(BaseModel):
                           _num(x.static_friction), _num(x.rolling_friction)])
         out.writerow(["# contact model", "Hertz-Mindlin (no slip)", "rolling friction",
                       {"standard": "Standard Rolling Friction", "cdt_relative": "(LIGGGHTS "
-                       "cdt: no EDEM equivalent)", "epsd": "Type C (EPSD)"}[self.rolling_model]])
+                       "cdt: no EDEM equivalent)", "epsd": "Type C (EPSD)",
+                       "epsd2": "(LIGGGHTS epsd2: no EDEM equivalent)"}[self.rolling_model]])
         return buf.getvalue()
 
     def write(self, engine: str) -> str:

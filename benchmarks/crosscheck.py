@@ -1,0 +1,105 @@
+"""The same bench tests on both engines: demcal's own and LIGGGHTS (docs/validation.md).
+
+Each row runs one experiment, with the same config, parameters and seed, on the built-in
+engine and on LIGGGHTS (``engine = "liggghts"``), with the same rolling law where both have
+it (epsd, cdt) and the paper's standard law on the built-in engine beside them. Prints a
+markdown table: value on each engine, the difference, wall time on each.
+Usage: ``python benchmarks/crosscheck.py [--part drop|slide|roll|repose|steps|all]
+[--seeds 3] [--ranks 1]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from demcal.experiments import (
+    ContactParameters,
+    CylinderLiftReposeTest,
+    DropTest,
+    InclineRollTest,
+    InclineSlideTest,
+    PileNotSettledError,
+    replicate_seeds,
+)
+from demcal.liggghts.deck import time_step
+
+PAPER = ContactParameters()  # the paper's final parameters
+
+
+def timed(test, params=PAPER, seed=0):
+    t0 = time.perf_counter()
+    try:
+        r = test.run(params, seed)
+    except PileNotSettledError as err:
+        return None, time.perf_counter() - t0, str(err)[:60]
+    return r, time.perf_counter() - t0, ""
+
+
+def row(name, key, make, unit="", params=PAPER, seeds=(0,), rolls=("epsd",), ranks=1):
+    for roll in rolls:
+        out = {}
+        for engine in ("builtin", "liggghts"):
+            extra = {"mpi_ranks": ranks} if engine == "liggghts" else {}
+            vals, secs = [], 0.0
+            for s in seeds:
+                r, t, _ = timed(make(engine=engine, rolling_model=roll, **extra), params, s)
+                secs += t
+                vals.append(r.values[key] if r else np.nan)
+            out[engine] = (np.array(vals), secs)
+        b, lg = out["builtin"][0], out["liggghts"][0]
+        diff = np.nanmean(lg) - np.nanmean(b)
+        rel = f" ({100 * diff / np.nanmean(b):+.1f} %)" if np.nanmean(b) else ""
+
+        def fmt(v):
+            if len(v) == 1:
+                return f"{v[0]:.3f}"
+            return f"{np.nanmean(v):.2f} ± {np.nanstd(v, ddof=1):.2f} ({len(v)} seeds)"
+
+        print(f"| {name} | {roll} | {fmt(b)} | {fmt(lg)} | {diff:+.3f}{unit}{rel} | "
+              f"{out['builtin'][1]:.1f} | {out['liggghts'][1]:.1f} |", flush=True)
+
+
+def header():
+    print("| test | rolling law | demcal | LIGGGHTS | LIGGGHTS − demcal | demcal s | "
+          "LIGGGHTS s |")
+    print("|---|---|---|---|---|---|---|")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--part", action="append",
+                    choices=["drop", "slide", "roll", "repose", "steps", "all"])
+    ap.add_argument("--seeds", type=int, default=3)
+    ap.add_argument("--ranks", type=int, default=1)
+    a = ap.parse_args()
+    parts = set(a.part or ["all"])
+    every = "all" in parts
+    header()
+    if every or "drop" in parts:
+        row("drop: rebound height (mm), e = 0.474", "rebound_height_mm", DropTest, " mm",
+            rolls=("epsd",), ranks=a.ranks)
+        row("drop: restitution from velocities", "restitution", DropTest, rolls=("epsd",),
+            ranks=a.ranks)
+    if every or "steps" in parts:  # the restitution at a tenth of the default time step
+        drop = DropTest()
+        dt = time_step(drop.model(PAPER), drop._setup()[0], None)
+        for frac in (1.0, 0.1):
+            row(f"drop: restitution, dt = {frac:g} x default", "restitution",
+                lambda frac=frac, **k: DropTest(time_step_s=frac * dt, **k), ranks=a.ranks)
+    if every or "slide" in parts:
+        row("slide: onset (deg), A2 = 0.496", "slide_angle_deg", InclineSlideTest, " deg",
+            rolls=("epsd",), ranks=a.ranks)
+    if every or "roll" in parts:
+        row("roll: onset (deg), A3 = 0.0361", "roll_angle_deg", InclineRollTest, " deg",
+            rolls=("epsd", "cdt_relative"), ranks=a.ranks)
+    if every or "repose" in parts:
+        seeds = replicate_seeds(0, a.seeds)
+        row("repose angle (deg), paper's B1-B3", "repose_angle_deg", CylinderLiftReposeTest,
+            " deg", seeds=seeds, rolls=("epsd", "cdt_relative"), ranks=a.ranks)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,463 @@
+"""Deck: one LIGGGHTS run written from the objects demcal's own engine takes.
+
+``Deck(model, state, walls, gravity, dt, bounds)`` mirrors ``engine.Simulation``: the contact
+model becomes ``fix property/global`` tables over atom types (type k + 1 = the model's
+material k), the particles a data file (free spheres integrated by ``nve/sphere``, each clump
+a ``fix rigid`` body), walls ``wall/gran`` primitives (planes on a coordinate axis) or
+``mesh/surface`` STL files (plates, cylinders, meshes), gravity a ``fix gravity`` whose
+direction may be a formula of the time ``v_t``. An experiment then appends its protocol
+(``run``, ``move_wall``, ``settle``, ``run_until``, ``dump``) and calls ``execute``, which
+writes the folder, runs LIGGGHTS and returns a ``DeckRun`` (screen output, dumps, prints).
+
+Where LIGGGHTS' physics differs from demcal's, and what it refuses, is in docs/physics.md;
+``check_model`` refuses it here first, with the field and the limit.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from demcal.contact.hertz_mindlin import HertzMindlin, rayleigh_time_step
+from demcal.engine.simulation import DEFAULT_RAYLEIGH_FRACTION, UnstableTimestepError
+from demcal.engine.state import ParticleState
+from demcal.errors import ConfigError
+from demcal.geometry.walls import Cylinder, Mesh, Plane, Plate, Wall
+from demcal.liggghts import binary
+from demcal.liggghts.dump import read_dump
+
+# demcal's rolling-model names -> LIGGGHTS' (EDEM's "standard" has no LIGGGHTS counterpart)
+ROLLING = {"cdt_relative": "cdt", "epsd": "epsd", "epsd2": "epsd2"}
+MIN_YOUNG = 5e6  # Pa: LIGGGHTS refuses softer materials
+MIN_RESTITUTION = 0.05  # LIGGGHTS refuses restitution <= 0.05
+DUMP_COLUMNS = "id type radius x y z vx vy vz omegax omegay omegaz"
+PRINT = "DEMCAL"  # prefix of the values a protocol prints for Python to read back
+
+
+def check_model(model: HertzMindlin) -> str:
+    """LIGGGHTS' name of the model's rolling law; ``ConfigError`` for what LIGGGHTS cannot
+    run (a rolling law it lacks, E < 5 MPa, e <= 0.05)."""
+    if model.rolling not in ROLLING:
+        raise ConfigError(f"rolling_model = {model.rolling!r}: LIGGGHTS has no such rolling "
+                          "law (EDEM's standard per-particle torque is demcal's own); allowed "
+                          "with engine = 'liggghts': " + ", ".join(ROLLING))
+    for m in model.materials:
+        if m.youngs_modulus < MIN_YOUNG:
+            raise ConfigError(f"material {m.name}: youngs_modulus = {m.youngs_modulus:.4g} Pa: "
+                              f"LIGGGHTS needs >= {MIN_YOUNG:.0e} Pa")
+    for inter in model.interactions:
+        if not MIN_RESTITUTION < inter.restitution <= 1.0:
+            raise ConfigError(f"restitution of {'-'.join(inter.materials)} = "
+                              f"{inter.restitution:.4g}: LIGGGHTS needs 0.05 < e <= 1")
+    return ROLLING[model.rolling]
+
+
+def num(v: float) -> str:
+    """Shortest text that reads back as the same float."""
+    return repr(float(v))
+
+
+def material_lines(model: HertzMindlin) -> list[str]:
+    """``fix property/global`` of every material and pair (full matrices: a wall-wall pair,
+    which never touches, gets the first interaction of the wall's material)."""
+    mats, n = model.materials, len(model.materials)
+    by_pair = {frozenset(i.materials): i for i in model.interactions}
+
+    def pair(a, b):
+        if frozenset((a.name, b.name)) in by_pair:
+            return by_pair[frozenset((a.name, b.name))]
+        return next(i for i in model.interactions if a.name in i.materials or
+                    b.name in i.materials)
+
+    def matrix(attr):
+        return " ".join(num(getattr(pair(a, b), attr)) for a in mats for b in mats)
+
+    lines = [
+        "fix m1 all property/global youngsModulus peratomtype "
+        + " ".join(num(m.youngs_modulus) for m in mats),
+        "fix m2 all property/global poissonsRatio peratomtype "
+        + " ".join(num(m.poisson_ratio) for m in mats),
+        f"fix m3 all property/global coefficientRestitution peratomtypepair {n} "
+        + matrix("restitution"),
+        f"fix m4 all property/global coefficientFriction peratomtypepair {n} "
+        + matrix("static_friction"),
+        f"fix m5 all property/global coefficientRollingFriction peratomtypepair {n} "
+        + matrix("rolling_friction"),
+    ]
+    if model.rolling == "epsd":  # Ai et al.'s rolling dashpot, demcal's eta_r
+        lines.append(f"fix m6 all property/global coefficientRollingViscousDamping "
+                     f"peratomtypepair {n} " + " ".join([num(model.rolling_damping)] * n * n))
+    return lines
+
+
+def contact_model(model: HertzMindlin) -> str:
+    return f"model hertz tangential history rolling_friction {check_model(model)}"
+
+
+def time_step(model: HertzMindlin, state: ParticleState, dt: float | None) -> float:
+    """demcal's rule: 20 % of the smallest Rayleigh time, or ``dt`` if it is below that."""
+    mats = model.materials
+    rayleigh = min(rayleigh_time_step(r, mats[k].density, mats[k].shear_modulus,
+                                      mats[k].poisson_ratio)
+                   for r, k in zip(state.radius, state.material_type, strict=True))
+    if dt is None:
+        return float(DEFAULT_RAYLEIGH_FRACTION * rayleigh)
+    if dt > rayleigh:
+        raise UnstableTimestepError(f"dt = {dt:.3g} s exceeds the Rayleigh time "
+                                    f"{rayleigh:.3g} s; use dt <= {0.2 * rayleigh:.3g} s (20 %)")
+    return float(dt)
+
+
+def wall_mesh(wall: Wall) -> Mesh:
+    """A plate, cylinder or mesh as triangles (LIGGGHTS' mesh/surface)."""
+    if isinstance(wall, Mesh):
+        return wall
+    if isinstance(wall, Plate):
+        n, u = np.asarray(wall.normal), np.asarray(wall.axis)
+        v = np.cross(n, u)
+        a, b = 0.5 * wall.size[0] * u, 0.5 * wall.size[1] * v
+        c = np.asarray(wall.center)
+        corners = np.array([c - a - b, c + a - b, c + a + b, c - a + b])
+        return Mesh(corners, np.array([[0, 1, 2], [0, 2, 3]]), wall.material)
+    if isinstance(wall, Cylinder):
+        axis = np.asarray(wall.axis)
+        if not np.allclose(np.abs(axis), (0.0, 0.0, 1.0)):
+            raise ConfigError(f"Cylinder axis = {wall.axis}: the LIGGGHTS deck writes "
+                              "vertical cylinders only")
+        base = np.asarray(wall.base) - (wall.height * axis if axis[2] < 0 else 0.0)
+        return _cylinder_mesh(base, wall.radius, wall.height, wall.material)
+    raise ConfigError(f"wall {type(wall).__name__}: no LIGGGHTS counterpart")
+
+
+def _cylinder_mesh(base, radius: float, height: float, material: str,
+                   segments: int = 48) -> Mesh:
+    """A vertical cylinder as ``segments`` facets around (their middles lie 0.2 % of the
+    radius inside the true cylinder) in rings at most 40 facet widths high: LIGGGHTS refuses
+    needle-like triangles (its mesh curvature check), and every triangle costs time."""
+    chord = 2 * radius * np.sin(np.pi / segments)
+    rings = max(int(np.ceil(height / (40 * chord))), 1)
+    a = 2 * np.pi * np.arange(segments) / segments
+    ring = np.column_stack([radius * np.cos(a), radius * np.sin(a), np.zeros(segments)])
+    z = np.linspace(0.0, height, rings + 1)
+    lift = np.column_stack([np.zeros_like(z), np.zeros_like(z), z])
+    vertices = np.concatenate([ring + up for up in lift]) + np.asarray(base, float)
+    k = np.arange(segments)
+    nxt = (k + 1) % segments
+    faces = np.concatenate([np.concatenate([np.column_stack([k, nxt, k + segments]),
+                                            np.column_stack([nxt, nxt + segments,
+                                                             k + segments])]) + r * segments
+                            for r in range(rings)])
+    return Mesh(vertices, faces, material)
+
+
+def _axis_plane(wall: Plane) -> tuple[str, float] | None:
+    """('z', offset) for a plane whose normal is +z (LIGGGHTS' primitive planes), else None."""
+    n = np.asarray(wall.normal, dtype=float)
+    for k, axis in enumerate("xyz"):
+        if np.allclose(n, np.eye(3)[k]):
+            return axis, float(wall.point[k])
+    return None
+
+
+@dataclass
+class DeckRun:
+    """What one LIGGGHTS run left: its screen output, the folder, ``printed`` values
+    (``print "DEMCAL key value"`` lines, last one of each key wins), ``series`` (rows of
+    ``print "DEMCAL> name v1 v2 ..."`` lines), the dumps' frames, the step count."""
+
+    output: str
+    folder: Path
+    printed: dict[str, float]
+    series: dict[str, np.ndarray]
+    dumps: dict[str, list[dict[str, np.ndarray]]]
+    step: int
+    dt: float
+
+    @property
+    def time(self) -> float:
+        return self.step * self.dt
+
+    def final(self, name: str = "final") -> dict[str, np.ndarray]:
+        frames = self.dumps.get(name)
+        if not frames:
+            raise binary.LiggghtsError(f"LIGGGHTS wrote no frame to {name}.dump in "
+                                       f"{self.folder}")
+        return frames[-1]
+
+
+@dataclass
+class Deck:
+    model: HertzMindlin
+    state: ParticleState
+    walls: list[Wall]
+    gravity: tuple
+    dt: float | None = None
+    bounds: tuple | None = None  # LIGGGHTS' box: spheres leaving it are dropped (as the
+    # built-in engine removes them); default: around the particles and walls
+    skin: float = 0.5  # neighbour skin as a fraction of the largest radius, as demcal's
+    lines: list[str] = field(default_factory=list)
+    files: dict[str, object] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        self.contact = contact_model(self.model)
+        self.dt = time_step(self.model, self.state, self.dt)
+        self._mesh_of: dict[int, str] = {}
+        self._thermo = ["step", "atoms"]
+        self._header()
+
+    # ------------------------------------------------------------------ set-up
+
+    def _domain(self) -> np.ndarray:
+        if self.bounds is not None:  # LIGGGHTS drops atoms leaving the box (lost ignore)
+            return np.array(self.bounds, dtype=float).reshape(2, 3)
+        pts = [self.state.position - self.state.radius[:, None],
+               self.state.position + self.state.radius[:, None]]
+        for w in self.walls:
+            if not isinstance(w, Plane):
+                pts.append(wall_mesh(w).vertices)
+        allpts = np.vstack(pts)
+        span = max(float(np.ptp(allpts, axis=0).max()), 1e-3)
+        return np.array([allpts.min(axis=0) - 0.1 * span, allpts.max(axis=0) + 0.1 * span])
+
+    def _header(self) -> None:
+        st, mats = self.state, self.model.materials
+        lo, hi = self._domain()
+        self.files["particles.data"] = self._data_file(lo, hi)
+        r_max = float(st.radius.max())
+        self.lines += [
+            "# written by demcal (demcal.liggghts.deck); SI units",
+            "atom_style granular", "atom_modify map array", "boundary f f f", "newton off",
+            "communicate single vel yes", "units si",
+            "hard_particles yes  # E above 1 GPa (steel walls) is allowed",
+            "read_data particles.data",
+            f"neighbor {num(self.skin * r_max)} bin", "neigh_modify delay 0",
+            f"pair_style gran {self.contact}", "pair_coeff * *", *self.material_lines(),
+            f"timestep {num(self.dt)}",
+            "variable t equal step*dt",
+            "thermo_modify lost ignore norm no", "thermo 100000",
+        ]
+        clumped = st.body >= 0
+        if np.any(~clumped):
+            free = " ".join(str(k + 1) for k in np.flatnonzero(~clumped))
+            self.lines += [f"group free id {free}", "fix integrate free nve/sphere"]
+        if np.any(clumped):
+            groups = []
+            for c in np.unique(st.body[clumped]):
+                ids = " ".join(str(k + 1) for k in np.flatnonzero(st.body == c))
+                self.lines.append(f"group clump{c} id {ids}")
+                groups.append(f"clump{c}")
+            self.lines += [f"group clumped union {' '.join(groups)}",
+                           f"fix bodies clumped rigid group {len(groups)} {' '.join(groups)}"]
+        self._gravity()
+        self._walls()
+        for k, m in enumerate(mats):
+            self.lines.append(f"# atom type {k + 1} = {m.name} ({m.kind})")
+
+    def material_lines(self) -> list[str]:
+        return material_lines(self.model)
+
+    def _data_file(self, lo, hi) -> str:
+        st = self.state
+        density = st.mass / (4.0 / 3.0 * math.pi * st.radius**3)
+        if np.any(st.body >= 0):  # members carry their clump's mass; LIGGGHTS wants each own
+            density = np.where(st.body >= 0, self._member_density(), density)
+        lines = ["LIGGGHTS data file written by demcal", "", f"{st.n} atoms",
+                 f"{len(self.model.materials)} atom types", "",
+                 f"{num(lo[0])} {num(hi[0])} xlo xhi", f"{num(lo[1])} {num(hi[1])} ylo yhi",
+                 f"{num(lo[2])} {num(hi[2])} zlo zhi", "", "Atoms", ""]
+        lines += [f"{k + 1} {st.material_type[k] + 1} {num(2 * st.radius[k])} "
+                  f"{num(density[k])} {num(x)} {num(y)} {num(z)}"
+                  for k, (x, y, z) in enumerate(st.position)]
+        if np.any(st.velocity) or np.any(st.angular_velocity):
+            lines += ["", "Velocities", ""]
+            lines += [f"{k + 1} " + " ".join(num(v) for v in (*st.velocity[k],
+                                                              *st.angular_velocity[k]))
+                      for k in range(st.n)]
+        return "\n".join(lines) + "\n"
+
+    def _member_density(self) -> float:
+        mats = self.model.materials
+        k = int(self.state.material_type[self.state.body >= 0][0])
+        return mats[k].density
+
+    def _gravity(self) -> None:
+        g = self.gravity
+        if all(isinstance(c, int | float) for c in g):
+            mag = math.sqrt(sum(c * c for c in g))
+            self.lines.append(f"fix gravity all gravity {num(mag)} vector "
+                              + " ".join(num(c / mag) for c in g))
+            return
+        # a direction given as formulas of v_t, the magnitude constant
+        if len(g) != 4:
+            raise ConfigError("gravity: a 3-vector, or (magnitude, fx, fy, fz) with LIGGGHTS "
+                              "formulas of v_t")
+        mag, *parts = g
+        names = []
+        for axis, expr in zip("xyz", parts, strict=True):
+            self.lines.append(f"variable g{axis} equal {expr}")
+            names.append(f"v_g{axis}")
+        self.lines.append(f"fix gravity all gravity {num(mag)} vector {' '.join(names)}")
+
+    def _walls(self) -> None:
+        meshes = []
+        for k, wall in enumerate(self.walls):
+            mtype = self.model.materials.index(
+                next(m for m in self.model.materials if m.name == wall.material)) + 1
+            if any(wall.velocity) if not callable(wall.velocity) else True:
+                raise ConfigError(f"walls[{k}]: a wall's velocity in the LIGGGHTS deck is set "
+                                  "by move_wall (constant velocities)")
+            plane = _axis_plane(wall) if isinstance(wall, Plane) else None
+            if isinstance(wall, Plane) and plane is None:
+                raise ConfigError(f"walls[{k}]: a Plane of normal {wall.normal}: the LIGGGHTS "
+                                  "deck writes planes of normal +x, +y or +z")
+            if plane:
+                self.lines.append(f"fix wall{k} all wall/gran {self.contact} primitive type "
+                                  f"{mtype} {plane[0]}plane {num(plane[1])}")
+                continue
+            name = f"mesh{k}"
+            self.files[f"{name}.stl"] = wall_mesh(wall)
+            self.lines.append(f"fix {name} all mesh/surface file {name}.stl type {mtype}")
+            self._mesh_of[k] = name
+            meshes.append(name)
+        if meshes:
+            self.lines.append(f"fix meshes all wall/gran {self.contact} mesh n_meshes "
+                              f"{len(meshes)} meshes {' '.join(meshes)}")
+
+    # ------------------------------------------------------------------ protocol
+
+    def run(self, steps: int) -> None:
+        self.lines.append(f"run {int(steps)}")
+
+    def move_wall(self, wall: int, velocity) -> None:
+        """Move mesh wall ``wall`` at a constant ``velocity`` from now on; (0, 0, 0) stops."""
+        if wall not in self._mesh_of:
+            raise ConfigError(f"wall = {wall}: only mesh walls (plates, cylinders, meshes) "
+                              "move in the LIGGGHTS deck")
+        name = self._mesh_of[wall]
+        if f"fix move{wall} " in "\n".join(self.lines):
+            self.lines.append(f"unfix move{wall}")
+        if any(velocity):
+            self.lines.append(f"fix move{wall} all move/mesh mesh {name} linear "
+                              + " ".join(num(v) for v in velocity))
+
+    def dump(self, name: str, every: int, group: str = "all") -> None:
+        self.lines += [f"dump {name} {group} custom {int(every)} {name}.dump {DUMP_COLUMNS}",
+                       f"dump_modify {name} sort id"]
+
+    def undump(self, name: str) -> None:
+        self.lines.append(f"undump {name}")
+
+    def write_final(self, name: str = "final") -> None:
+        self.lines.append(f"write_dump all custom {name}.dump {DUMP_COLUMNS} modify sort id")
+
+    def print_value(self, key: str, expr: str) -> None:
+        self.lines.append(f'print "{PRINT} {key} $({expr})"')
+
+    def radius_formula(self) -> str:
+        """An atom-style formula of each sphere's radius, from its mass and the (one)
+        particle density (LIGGGHTS 3.8 crashes on property/atom radius in a reduce)."""
+        mats = self.model.materials
+        rho = {mats[k].density for k in np.unique(self.state.material_type)}
+        if len(rho) != 1:
+            raise ConfigError(f"particle densities {sorted(rho)}: the LIGGGHTS deck's energy "
+                              "and height formulas need one particle density")
+        return f"(0.75*mass/(PI*{num(rho.pop())}))^(1/3)"
+
+    def row(self, name: str, *exprs: str) -> str:
+        """The line that prints one row of series ``name`` (for ``run_until``'s
+        ``lines_each``)."""
+        return f'print "{PRINT}> {name} ' + " ".join(f"$({e})" for e in exprs) + '"'
+
+    def thermo(self, *items: str) -> None:
+        """Add thermo items: computes used in variables between runs must be current,
+        which a thermo output at each run's last step makes them."""
+        self._thermo += [i for i in items if i not in self._thermo]
+        # thermo_style resets thermo_modify: lost atoms (left the box) must stay ignored
+        self.lines += ["thermo_style custom " + " ".join(self._thermo),
+                       "thermo_modify lost ignore norm no"]
+
+    def run_until(self, condition: str, every: int, cap_steps: int, label: str,
+                  lines_each: tuple[str, ...] = ()) -> None:
+        """Run chunks of ``every`` steps until ``condition`` (a LIGGGHTS boolean of ``$``
+        variables) holds or ``cap_steps`` pass; prints ``label`` 1 if it held, 0 if not."""
+        every = max(int(every), 1)
+        # the first chunk sets up (computes and fixes defined since the last run need it);
+        # the others skip it: a set-up mid-contact would damp with the full-step velocity
+        self.lines += [
+            f"variable {label}_end equal $(step+{int(cap_steps)})",  # $(): a constant now
+            f"run {every} post no",
+            f"label {label}_loop",
+            *lines_each,
+            f'if "{condition}" then "print \'{PRINT} {label} 1\'" "jump SELF {label}_done"',
+            f'if "$(step) >= ${{{label}_end}}" then '
+            f'"print \'{PRINT} {label} 0\'" "jump SELF {label}_done"',
+            f"run {every} pre no post no",
+            f"jump SELF {label}_loop",
+            f"label {label}_done",
+            f'print "{PRINT} {label}_step $(step)"',
+        ]
+
+    def settle(self, energy_per_particle: float, every: int, cap_steps: int,
+               label: str) -> None:
+        """Run until the kinetic energy per particle left in the box, of translation and of
+        rotation about horizontal axes (``ParticleState.moving_energy``), is below
+        ``energy_per_particle`` [J]."""
+        if "variable kepp " not in "\n".join(self.lines):
+            # (count < 1) keeps an emptied box from dividing by zero (no max() in LIGGGHTS)
+            self.lines += [
+                f"compute {PRINT}ke all ke",
+                f"variable {PRINT}tumble atom 0.2*mass*({self.radius_formula()})^2*"
+                "(omegax^2+omegay^2)",
+                f"compute {PRINT}tumble all reduce sum v_{PRINT}tumble",
+                f"variable kepp equal (c_{PRINT}ke+c_{PRINT}tumble)/"
+                f"(count(all)+(count(all)<1))"]
+            self.thermo(f"c_{PRINT}ke", f"c_{PRINT}tumble", "v_kepp")
+        self.run_until(f"${{kepp}} < {num(energy_per_particle)}", every, cap_steps, label)
+
+    # ------------------------------------------------------------------ running
+
+    def script(self) -> str:
+        return "\n".join(self.lines) + "\n"
+
+    def write(self, folder: Path) -> Path:
+        folder.mkdir(parents=True, exist_ok=True)
+        for name, content in self.files.items():
+            if isinstance(content, Mesh):
+                content.to_stl(folder / name, ascii=True)
+            else:
+                (folder / name).write_text(content)
+        (folder / "in.demcal").write_text(self.script())
+        return folder / "in.demcal"
+
+    def execute(self, ranks: int = 1, folder: Path | None = None) -> DeckRun:
+        """Write the deck and run it in ``folder`` (kept), else in a temporary folder that
+        is removed once the outputs are read, or kept when LIGGGHTS fails."""
+        if folder is not None:
+            return self._execute(Path(folder), ranks)
+        tmp = Path(tempfile.mkdtemp(prefix="demcal-liggghts-"))
+        result = self._execute(tmp, ranks)  # a failure leaves the folder for the user
+        shutil.rmtree(tmp, ignore_errors=True)
+        return result
+
+    def _execute(self, folder: Path, ranks: int) -> DeckRun:
+        self.lines.append(f'print "{PRINT} step $(step)"')
+        try:
+            self.write(folder)
+            out = binary.run(folder, "in.demcal", ranks)
+        finally:
+            self.lines.pop()
+        printed, rows = {}, {}
+        for m in re.finditer(rf"^{PRINT} (\S+) (\S+)\s*$", out, flags=re.M):
+            printed[m.group(1)] = float(m.group(2))
+        for m in re.finditer(rf"^{PRINT}> (\S+) (.+?)\s*$", out, flags=re.M):
+            rows.setdefault(m.group(1), []).append([float(v) for v in m.group(2).split()])
+        series = {k: np.array(v) for k, v in rows.items()}
+        dumps = {p.stem: read_dump(p) for p in folder.glob("*.dump")}
+        return DeckRun(out, folder, printed, series, dumps, int(printed.get("step", 0)),
+                       self.dt)
