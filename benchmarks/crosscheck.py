@@ -83,12 +83,14 @@ def main() -> None:
             rolls=("epsd",), ranks=a.ranks)
         row("drop: restitution from velocities", "restitution", DropTest, rolls=("epsd",),
             ranks=a.ranks)
-    if every or "steps" in parts:  # the restitution at a tenth of the default time step
+    if every or "steps" in parts:  # e against the drop height, at the default step and a tenth
         drop = DropTest()
         dt = time_step(drop.model(PAPER), drop._setup()[0], None)
         for frac in (1.0, 0.1):
-            row(f"drop: restitution, dt = {frac:g} x default", "restitution",
-                lambda frac=frac, **k: DropTest(time_step_s=frac * dt, **k), ranks=a.ranks)
+            for height in (50.0, 100.0, 150.0, 200.0, 250.0):
+                row(f"drop {height:g} mm: restitution, dt = {frac:g} x default", "restitution",
+                    lambda frac=frac, height=height, **k: DropTest(
+                        time_step_s=frac * dt, release_height_mm=height, **k), ranks=a.ranks)
     if every or "slide" in parts:
         row("slide: onset (deg), A2 = 0.496", "slide_angle_deg", InclineSlideTest, " deg",
             rolls=("epsd",), ranks=a.ranks)

@@ -124,7 +124,7 @@ def test_plates_and_cylinders_become_meshes_and_move():
     with pytest.raises(ConfigError, match="only mesh walls"):
         Deck(model(), one_sphere(), [Plane((0, 0, 0), (0, 0, 1), "acrylic")],
              (0.0, 0.0, -9.81)).move_wall(0, (0.0, 0.0, 1.0))
-    with pytest.raises(ConfigError, match="normal \\+x, \\+y or \\+z"):
+    with pytest.raises(ConfigError, match="normal ±x, ±y or ±z"):
         Deck(model(), one_sphere(), [Plane((0, 0, 0), (0, 0.6, 0.8), "acrylic")],
              (0.0, 0.0, -9.81))
 

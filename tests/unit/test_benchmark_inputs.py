@@ -13,7 +13,7 @@ import liggghts_side
 
 def test_liggghts_input_carries_the_same_particles_walls_and_steps(tmp_path):
     case = engine.repose_case()
-    script = liggghts_side.write_input(case, tmp_path).read_text()
+    script = liggghts_side.deck(case).write(tmp_path).read_text()
     data = (tmp_path / "particles.data").read_text().splitlines()
     start = data.index("Atoms") + 2
     atoms = np.array([[float(x) for x in line.split()] for line in data[start:]])
@@ -21,7 +21,8 @@ def test_liggghts_input_carries_the_same_particles_walls_and_steps(tmp_path):
     assert np.allclose(atoms[:, 2], 2 * case.radii) and np.allclose(atoms[:, 4:], case.positions)
     assert f"{case.n} atoms" in data
     assert "pair_style gran model hertz tangential history rolling_friction cdt" in script
-    assert "coefficientRollingFriction peratomtypepair 2 0.074 0.0361 0.0361 0.0361" in script
+    assert ("coefficientRollingFriction peratomtypepair 2 0.074 0.0361 0.0361 0.0361"
+            in script)
     assert script.count("\nrun ") == len(case.phases)
     assert "fix move1 all move/mesh mesh mesh1 linear 0.0 0.0 0.1" in script
     for k in (0, 1):

@@ -131,6 +131,12 @@ class _TiltTest(Experiment):
                 return self._values(self.angle(step * deck.dt)), state.n, out, {}
         raise self._no_onset()
 
+    def _values(self, angle: float) -> dict:
+        """``slide_angle_deg`` / ``roll_angle_deg`` and how they were found."""
+        return {f"{self.name}_angle_deg": float(angle),
+                f"{self.name}_angle_rad": math.radians(angle),
+                "tilt_rate_deg_s": self.config.tilt_rate_deg_s, "criterion": self._criterion()}
+
     def _no_onset(self) -> NoOnsetError:
         c = self.config
         return NoOnsetError(f"{self.name}: no onset up to max_angle_deg = {c.max_angle_deg} "
@@ -175,10 +181,8 @@ class InclineSlideTest(_TiltTest):
     def _liggghts_signal(self) -> str:
         return "xcm(all,x)"
 
-    def _values(self, angle: float) -> dict:
-        c = self.config
-        return {"slide_angle_deg": float(angle), "slide_angle_rad": math.radians(angle),
-                "tilt_rate_deg_s": c.tilt_rate_deg_s, "criterion": f"{c.threshold_mm} mm"}
+    def _criterion(self) -> str:
+        return f"{self.config.threshold_mm} mm"
 
 
 class InclineRollTest(_TiltTest):
@@ -202,7 +206,5 @@ class InclineRollTest(_TiltTest):
     def _liggghts_signal(self) -> str:
         return "vx[1]"
 
-    def _values(self, angle: float) -> dict:
-        c = self.config
-        return {"roll_angle_deg": float(angle), "roll_angle_rad": math.radians(angle),
-                "tilt_rate_deg_s": c.tilt_rate_deg_s, "criterion": f"{c.threshold_mm_s} mm/s"}
+    def _criterion(self) -> str:
+        return f"{self.config.threshold_mm_s} mm/s"

@@ -157,10 +157,12 @@ def _cylinder_mesh(base, radius: float, height: float, material: str,
 
 
 def _axis_plane(wall: Plane) -> tuple[str, float] | None:
-    """('z', offset) for a plane whose normal is +z (LIGGGHTS' primitive planes), else None."""
+    """('z', offset) for a plane whose normal is ±z (LIGGGHTS' primitive planes, touched
+    from either side: the same as demcal's half-space while the particles stay on its
+    side), else None."""
     n = np.asarray(wall.normal, dtype=float)
     for k, axis in enumerate("xyz"):
-        if np.allclose(n, np.eye(3)[k]):
+        if np.allclose(np.abs(n), np.eye(3)[k]):
             return axis, float(wall.point[k])
     return None
 
@@ -243,17 +245,19 @@ class Deck:
             "thermo_modify lost ignore norm no", "thermo 100000",
         ]
         clumped = st.body >= 0
-        if np.any(~clumped):
-            free = " ".join(str(k + 1) for k in np.flatnonzero(~clumped))
-            self.lines += [f"group free id {free}", "fix integrate free nve/sphere"]
-        if np.any(clumped):
-            groups = []
-            for c in np.unique(st.body[clumped]):
-                ids = " ".join(str(k + 1) for k in np.flatnonzero(st.body == c))
-                self.lines.append(f"group clump{c} id {ids}")
-                groups.append(f"clump{c}")
+        groups = []
+        for c in np.unique(st.body[clumped]):
+            ids = " ".join(str(k + 1) for k in np.flatnonzero(st.body == c))
+            self.lines.append(f"group clump{c} id {ids}")
+            groups.append(f"clump{c}")
+        if groups:
             self.lines += [f"group clumped union {' '.join(groups)}",
-                           f"fix bodies clumped rigid group {len(groups)} {' '.join(groups)}"]
+                           f"fix bodies clumped rigid group {len(groups)} {' '.join(groups)}",
+                           "group free subtract all clumped"]
+        else:
+            self.lines.append("group free union all")
+        if np.any(~clumped):
+            self.lines.append("fix integrate free nve/sphere")
         self._gravity()
         self._walls()
         for k, m in enumerate(mats):
@@ -307,15 +311,14 @@ class Deck:
     def _walls(self) -> None:
         meshes = []
         for k, wall in enumerate(self.walls):
-            mtype = self.model.materials.index(
-                next(m for m in self.model.materials if m.name == wall.material)) + 1
-            if any(wall.velocity) if not callable(wall.velocity) else True:
+            mtype = [m.name for m in self.model.materials].index(wall.material) + 1
+            if callable(wall.velocity) or any(wall.velocity):
                 raise ConfigError(f"walls[{k}]: a wall's velocity in the LIGGGHTS deck is set "
                                   "by move_wall (constant velocities)")
             plane = _axis_plane(wall) if isinstance(wall, Plane) else None
             if isinstance(wall, Plane) and plane is None:
                 raise ConfigError(f"walls[{k}]: a Plane of normal {wall.normal}: the LIGGGHTS "
-                                  "deck writes planes of normal +x, +y or +z")
+                                  "deck writes planes of normal ±x, ±y or ±z")
             if plane:
                 self.lines.append(f"fix wall{k} all wall/gran {self.contact} primitive type "
                                   f"{mtype} {plane[0]}plane {num(plane[1])}")
