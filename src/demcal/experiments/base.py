@@ -18,6 +18,7 @@ import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.engine.simulation import Simulation
 from demcal.errors import ConfigError, config_error_from_validation
+from demcal.liggghts import Deck, version
 from demcal.materials import Interaction, Material, load_interaction, load_material
 
 Restitution = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]
@@ -186,8 +187,6 @@ class Experiment(ABC):
     def engine_version(self) -> str:
         """What simulates: demcal's version, and LIGGGHTS' (asked of the binary) with it."""
         if self.config.engine == "liggghts":
-            from demcal.liggghts import version
-
             return f"{version()} (demcal {demcal.__version__} deck)"
         return demcal.__version__
 
@@ -237,9 +236,7 @@ class Experiment(ABC):
                       ) -> tuple[dict[str, Any], int, Any, dict[str, np.ndarray]]:
         """The same set-up and measurement, simulated by LIGGGHTS (``demcal.liggghts``)."""
 
-    def _deck(self, params: ContactParameters, state, walls, gravity, **options):
-        from demcal.liggghts import Deck
-
+    def _deck(self, params: ContactParameters, state, walls, gravity, **options) -> Deck:
         return Deck(self.model(params), state, walls, gravity, dt=self.config.time_step_s,
                     **options)
 

@@ -210,6 +210,8 @@ class Deck:
         self.contact = contact_model(self.model)
         self.dt = time_step(self.model, self.state, self.dt)
         self._mesh_of: dict[int, str] = {}
+        self._moving: set[int] = set()  # walls with a move/mesh fix now
+        self._energy = False  # the settle energy's computes are defined
         self._thermo = ["step", "atoms"]
         self._header()
 
@@ -239,7 +241,7 @@ class Deck:
             "hard_particles yes  # E above 1 GPa (steel walls) is allowed",
             "read_data particles.data",
             f"neighbor {num(self.skin * r_max)} bin", "neigh_modify delay 0",
-            f"pair_style gran {self.contact}", "pair_coeff * *", *self.material_lines(),
+            f"pair_style gran {self.contact}", "pair_coeff * *", *material_lines(self.model),
             f"timestep {num(self.dt)}",
             "variable t equal step*dt",
             "thermo_modify lost ignore norm no", "thermo 100000",
@@ -262,9 +264,6 @@ class Deck:
         self._walls()
         for k, m in enumerate(mats):
             self.lines.append(f"# atom type {k + 1} = {m.name} ({m.kind})")
-
-    def material_lines(self) -> list[str]:
-        return material_lines(self.model)
 
     def _data_file(self, lo, hi) -> str:
         st = self.state
@@ -342,12 +341,13 @@ class Deck:
         if wall not in self._mesh_of:
             raise ConfigError(f"wall = {wall}: only mesh walls (plates, cylinders, meshes) "
                               "move in the LIGGGHTS deck")
-        name = self._mesh_of[wall]
-        if f"fix move{wall} " in "\n".join(self.lines):
+        if wall in self._moving:
             self.lines.append(f"unfix move{wall}")
+            self._moving.discard(wall)
         if any(velocity):
-            self.lines.append(f"fix move{wall} all move/mesh mesh {name} linear "
-                              + " ".join(num(v) for v in velocity))
+            self.lines.append(f"fix move{wall} all move/mesh mesh {self._mesh_of[wall]} "
+                              "linear " + " ".join(num(v) for v in velocity))
+            self._moving.add(wall)
 
     def dump(self, name: str, every: int, group: str = "all") -> None:
         self.lines += [f"dump {name} {group} custom {int(every)} {name}.dump {DUMP_COLUMNS}",
@@ -411,7 +411,8 @@ class Deck:
         """Run until the kinetic energy per particle left in the box, of translation and of
         rotation about horizontal axes (``ParticleState.moving_energy``), is below
         ``energy_per_particle`` [J]."""
-        if "variable kepp " not in "\n".join(self.lines):
+        if not self._energy:
+            self._energy = True
             # (count < 1) keeps an emptied box from dividing by zero (no max() in LIGGGHTS)
             self.lines += [
                 f"compute {PRINT}ke all ke",
