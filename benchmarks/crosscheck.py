@@ -5,7 +5,8 @@ engine and on LIGGGHTS (``engine = "liggghts"``), with the same rolling law wher
 it (epsd, cdt) and the paper's standard law on the built-in engine beside them. Prints a
 markdown table: value on each engine, the difference, wall time on each.
 Usage: ``python benchmarks/crosscheck.py [--part drop|slide|roll|repose|steps|all]
-[--seeds 3] [--ranks 1]``.
+[--seeds 3] [--ranks 1]``; ``--part seeds --roll epsd --first 8 --seeds 5`` prints the
+repose angle per seed on both engines (seeds ``first`` … of those spawned from 0).
 """
 
 from __future__ import annotations
@@ -62,6 +63,17 @@ def row(name, key, make, unit="", params=PAPER, seeds=(0,), rolls=("epsd",), ran
               f"{out['builtin'][1]:.1f} | {out['liggghts'][1]:.1f} |", flush=True)
 
 
+def per_seed(roll: str, first: int, count: int) -> None:
+    print("| seed | rolling law | demcal (°) | LIGGGHTS (°) | beans demcal / LIGGGHTS |")
+    print("|---|---|---|---|---|")
+    for s in replicate_seeds(0, first + count)[first:]:
+        out = [CylinderLiftReposeTest(engine=e, rolling_model=roll).run(PAPER, s).values
+               for e in ("builtin", "liggghts")]
+        print(f"| {s} | {roll} | {out[0]['repose_angle_deg']:.2f} | "
+              f"{out[1]['repose_angle_deg']:.2f} | {out[0]['n_filled']} / "
+              f"{out[1]['n_filled']} |", flush=True)
+
+
 def header():
     print("| test | rolling law | demcal | LIGGGHTS | LIGGGHTS − demcal | demcal s | "
           "LIGGGHTS s |")
@@ -71,11 +83,16 @@ def header():
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--part", action="append",
-                    choices=["drop", "slide", "roll", "repose", "steps", "all"])
+                    choices=["drop", "slide", "roll", "repose", "steps", "seeds", "all"])
+    ap.add_argument("--first", type=int, default=0)
+    ap.add_argument("--roll", default="epsd")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--ranks", type=int, default=1)
     a = ap.parse_args()
     parts = set(a.part or ["all"])
+    if "seeds" in parts:
+        per_seed(a.roll, a.first, a.seeds)
+        return
     every = "all" in parts
     header()
     if every or "drop" in parts:
