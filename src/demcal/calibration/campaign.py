@@ -36,6 +36,8 @@ from demcal.calibration.store import RunStore
 from demcal.doe.designs import Design, central_composite, steepest_ascent, sweep
 from demcal.errors import DemcalError
 from demcal.experiments import EXPERIMENTS, ContactParameters
+from demcal.experiments.base import engine_version
+from demcal.liggghts import check_model
 from demcal.materials import (
     builtin_measurements,
     derive_properties,
@@ -85,11 +87,7 @@ class Campaign:
         c = self.config
         # LIGGGHTS: its binary and version asked before anything runs (a missing one fails
         # here, with how to install it); every stored run names it
-        self.engine_version = demcal.__version__
-        if c.engine == "liggghts":
-            from demcal.liggghts import version
-
-            self.engine_version = f"{version()} (demcal {demcal.__version__} deck)"
+        self.engine_version = engine_version(c.engine)
         measurements = load_measurements(c.measurements) if c.measurements else \
             builtin_measurements(c.material)
         props = derive_properties(measurements)
@@ -104,8 +102,6 @@ class Campaign:
             log.info("no built-in interaction records for %s: starting values %s", name,
                      params.model_dump())
         if c.engine == "liggghts":  # what LIGGGHTS refuses (moduli, rolling laws), said now
-            from demcal.liggghts import check_model
-
             for experiment in EXPERIMENTS:
                 check_model(self._experiment(experiment).model(params))
         self._results = {

@@ -10,6 +10,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from demcal.errors import ConfigError, config_error_from_validation
 from demcal.io.tables import read_toml
+from demcal.liggghts.deck import MIN_RESTITUTION
 
 STAGES = ("wall_restitution", "wall_static_friction", "wall_rolling_friction", "particle")
 Replicates = Annotated[int, Field(ge=1, le=100)]
@@ -122,8 +123,9 @@ class CampaignConfig(_Section):
         if self.engine == "liggghts":  # LIGGGHTS refuses e <= 0.05: said before any run
             for name, low in (("wall.restitution.start", self.wall.restitution.start),
                               ("particle.restitution", self.particle.restitution[0])):
-                if low <= 0.05:
-                    raise ValueError(f"{name} = {low}: LIGGGHTS needs restitution > 0.05")
+                if low <= MIN_RESTITUTION:
+                    raise ValueError(f"{name} = {low}: LIGGGHTS needs restitution > "
+                                     f"{MIN_RESTITUTION}")
         return self
 
     def experiment_config(self, name: str) -> dict[str, Any]:

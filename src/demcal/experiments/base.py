@@ -39,6 +39,13 @@ ROLLING_MODELS = {"builtin": ("standard", "cdt_relative", "epsd"),
 RUN_ONLY = {"engine", "mpi_ranks"}
 
 
+def engine_version(engine: str) -> str:
+    """What simulates on ``engine``: demcal's version, with LIGGGHTS' (asked of the binary)."""
+    if engine == "liggghts":
+        return f"{version()} (demcal {demcal.__version__} deck)"
+    return demcal.__version__
+
+
 class ContactParameters(BaseModel):
     """The contact parameters of a run: particle-wall (the paper's e, A2, A3) and
     particle-particle (B1, B2, B3). Defaults: the paper's calibrated SN29-acrylic values."""
@@ -185,10 +192,7 @@ class Experiment(ABC):
         return params
 
     def engine_version(self) -> str:
-        """What simulates: demcal's version, and LIGGGHTS' (asked of the binary) with it."""
-        if self.config.engine == "liggghts":
-            return f"{version()} (demcal {demcal.__version__} deck)"
-        return demcal.__version__
+        return engine_version(self.config.engine)
 
     def digest(self, params: ContactParameters, seed: int) -> str:
         """SHA-256 of experiment, config, parameters, seed and engine version: a cache key

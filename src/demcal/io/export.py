@@ -22,15 +22,14 @@ import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.errors import ConfigError, DemcalError
 from demcal.experiments.base import ROLLING_MODELS, ContactParameters
-from demcal.liggghts.deck import material_lines
+from demcal.liggghts.deck import MIN_RESTITUTION, MIN_YOUNG, ROLLING, material_lines
 from demcal.materials import Interaction, Material, load_material
 
 FORMAT = "demcal-calibration"
 ENGINES = ("liggghts", "yade", "edem", "json")
 SUFFIX = {"liggghts": ".liggghts", "yade": ".py", "edem": ".csv", "json": ".json"}
-LIGGGHTS_ROLLING = {"standard": "cdt", "cdt_relative": "cdt", "epsd": "epsd", "epsd2": "epsd2"}
-LIGGGHTS_MIN_YOUNG = 5e6  # Pa: LIGGGHTS refuses softer materials
-LIGGGHTS_MIN_E = 0.05  # LIGGGHTS refuses restitution <= 0.05
+# demcal's rolling laws -> LIGGGHTS' (EDEM's standard law written as its nearest, cdt)
+LIGGGHTS_ROLLING = {"standard": "cdt", **ROLLING}
 
 
 class ExportError(DemcalError):
@@ -113,11 +112,11 @@ class CalibratedSet(BaseModel):
     def to_liggghts(self) -> str:
         p, w = self.particle, self.wall
         for m in (p, w):
-            if m.youngs_modulus < LIGGGHTS_MIN_YOUNG:
+            if m.youngs_modulus < MIN_YOUNG:
                 raise ExportError(f"liggghts: {m.name} youngs_modulus = {m.youngs_modulus:.4g} "
-                                  f"Pa: LIGGGHTS needs >= {LIGGGHTS_MIN_YOUNG:.0e} Pa")
+                                  f"Pa: LIGGGHTS needs >= {MIN_YOUNG:.0e} Pa")
         for inter in (self.particle_particle, self.particle_wall):
-            if not LIGGGHTS_MIN_E < inter.restitution <= 1.0:
+            if not MIN_RESTITUTION < inter.restitution <= 1.0:
                 raise ExportError(f"liggghts: restitution of {'-'.join(inter.materials)} = "
                                   f"{inter.restitution:.4g}: LIGGGHTS needs 0.05 < e <= 1")
         roll = LIGGGHTS_ROLLING[self.rolling_model]
@@ -131,7 +130,7 @@ class CalibratedSet(BaseModel):
                          "velocity, own contact radius); LIGGGHTS has no such model: cdt "
                          "(relative angular velocity) is the nearest; see docs/export.md.")
         # the lines demcal's LIGGGHTS engine runs (epsd adds its dashpot ratio eta_r)
-        as_run = {"cdt": "cdt_relative"}.get(roll, roll)
+        as_run = "cdt_relative" if self.rolling_model == "standard" else self.rolling_model
         lines += material_lines(HertzMindlin((p, w), (self.particle_particle,
                                                       self.particle_wall), rolling=as_run))
         model = f"model hertz tangential history rolling_friction {roll}"
