@@ -202,6 +202,15 @@ def test_digests_part_engines_and_keep_the_builtin_ones(monkeypatch):
         "diameter_mm": None}, "params": PAPER.model_dump(), "seed": 0,
         "engine": demcal.__version__}, sort_keys=True)
     assert test.digest(PAPER, 0) == hashlib.sha256(before.encode()).hexdigest()
+    # a rolling law whose implementation changed carries its revision: new digests
+    cdt = DropTest(rolling_model="cdt_relative")
+    key = json.loads(before)
+    key["config"]["rolling_model"] = "cdt_relative"
+    assert cdt.digest(PAPER, 0) != hashlib.sha256(
+        json.dumps(key, sort_keys=True).encode()).hexdigest()
+    key["law_revision"] = 2
+    assert cdt.digest(PAPER, 0) == hashlib.sha256(
+        json.dumps(key, sort_keys=True).encode()).hexdigest()
     monkeypatch.setattr(liggghts.binary, "_version_of", lambda exe: "LIGGGHTS-PUBLIC 9.9")
     monkeypatch.setenv("DEMCAL_LIGGGHTS", "/bin/true")
     lg, lg4 = DropTest(engine="liggghts"), DropTest(engine="liggghts", mpi_ranks=4)

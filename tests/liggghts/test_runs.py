@@ -32,8 +32,13 @@ def test_a_missing_binary_says_how_to_install_it(monkeypatch):
         DropTest(engine="liggghts").run()
 
 
-def test_version_is_the_binarys(liggghts):
+def test_version_is_the_binarys(liggghts, tmp_path, monkeypatch):
+    from demcal.liggghts import binary
+
+    monkeypatch.chdir(tmp_path)
+    binary._version_of.cache_clear()
     assert version().startswith("LIGGGHTS-PUBLIC 3.")
+    assert list(tmp_path.iterdir()) == []  # no log.liggghts left where the user works
     r = DropTest(engine="liggghts", release_height_mm=50.0).run()
     assert r.engine_version.startswith(version())
 

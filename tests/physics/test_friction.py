@@ -48,6 +48,37 @@ def test_rolling_friction_decelerates_at_five_sevenths_mu_r_g(rolling, mu_r):
     assert -slope == pytest.approx(5 / 7 * mu_r * G, rel=0.02)
 
 
+def test_cdt_rolling_torque_weakens_with_a_spin_about_the_contact_normal():
+    """LIGGGHTS' cdt scales its torque by w_r/|w_r| and removes the normal part afterwards
+    (``rolling_model_cdt.h``): a sphere rolling at v and spinning at w_z = 2 v/R about the
+    contact normal decelerates at (5/7) mu_r g |w_t|/|w_r|, ~1/sqrt(5) of a plain roll,
+    and keeps its spin about the normal (torsion is not resisted)."""
+    v0, mu_r = 0.5, 0.07
+    w_z = 2 * v0 / RADIUS
+    sim = _resting_sphere([v0, 0, 0], [0, v0 / RADIUS, w_z], e=0.5, mu_s=0.5, mu_r=mu_r,
+                          rolling="cdt_relative")
+    times, speeds = [], []
+    sim.add_observer(100, lambda s: (times.append(s.time),
+                                     speeds.append(s.state.velocity[0, 0])))
+    sim.run(int(0.04 / sim.dt))
+    slope = np.polyfit(times, speeds, 1)[0]
+    w_y = np.mean(speeds) / RADIUS
+    assert -slope == pytest.approx(5 / 7 * mu_r * G * w_y / math.hypot(w_y, w_z), rel=0.02)
+    assert sim.state.angular_velocity[0, 2] == pytest.approx(w_z, rel=1e-9)
+
+
+def test_cdt_torque_is_normalised_by_the_full_relative_spin():
+    from demcal.engine import kernels
+
+    mu_r, f_el, r_eff = 0.1, 2.0, 1e-3
+    wi, wj, n = (0.0, 3.0, 4.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
+    out = kernels.rolling_torque(kernels.ROLL_CDT, mu_r, f_el, f_el, 1e-6, r_eff, r_eff,
+                                 r_eff, *n, *wi, *wj, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-5)
+    # tau_i = -mu_r F_el R* (w_r - (w_r.n) n)/|w_r| = -2e-4 (0, 3, 0)/5
+    assert out[:3] == pytest.approx((0.0, -mu_r * f_el * r_eff * 3 / 5, 0.0), rel=1e-12)
+    assert out[3:6] == pytest.approx((0.0, mu_r * f_el * r_eff * 3 / 5, 0.0), rel=1e-12)
+
+
 def _roll_angle(mu_r, rolling, rate_deg_s=0.5, threshold=1e-3):
     """Angle at which a sphere resting on the floor starts to roll steadily while gravity
     tilts about y: the first angle at which it rolls down the slope faster than

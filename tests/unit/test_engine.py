@@ -6,7 +6,12 @@ import pytest
 
 from demcal.contact.hertz_mindlin import HertzMindlin, damping_beta
 from demcal.engine import kernels
-from demcal.engine.simulation import Simulation, UnstableSimulationError, UnstableTimestepError
+from demcal.engine.simulation import (
+    Simulation,
+    UnstableSimulationError,
+    UnstableTimestepError,
+    pair_book,
+)
 from demcal.engine.state import ParticleState
 from demcal.errors import ConfigError
 from demcal.geometry.walls import Plane
@@ -19,12 +24,8 @@ def _forces(sim, brute):
     where every pair is a candidate."""
     s, t = sim.state, sim.tables
     n = s.n
-    k = n if brute else sim._pairs[0][0].shape[1]
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-    book = (np.full((n, k), -1, np.int64), np.zeros((n, k, kernels.HIST)),
-            np.zeros((n, k), np.bool_))
-    scratch = (np.zeros(k, np.int64), np.zeros(k, np.int64), np.zeros((k, kernels.HIST)))
-    buffers = tuple(np.zeros_like(a) for a in sim._pairs[1])
+    buffers = tuple(np.zeros_like(a) for a in sim._pairs[2])
     flags = np.zeros(3, np.int64)
     spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass, s.material_type,
                s.body)
@@ -33,12 +34,13 @@ def _forces(sim, brute):
     grid = sim._grid
     if brute:  # one cell holding everything: every pair is a candidate
         grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
-    kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid, book, scratch,
-                             flags)
+    book = kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid,
+                                    pair_book(n), pair_book(n, 1))
     kernels.particle_forces(spheres, pair, book, sim.dt, force, torque, 0.5, flags, buffers)
     assert flags[0] == kernels.OK
-    partners, _, touch = book
-    pairs = {(i, int(partners[i, q])) for i, q in zip(*np.nonzero(touch), strict=True)}
+    start, partners, _, touch = book
+    rows = np.repeat(np.arange(n), np.diff(start))
+    pairs = {(int(rows[q]), int(partners[q])) for q in np.nonzero(touch[:start[-1]])[0]}
     return force, torque, pairs
 
 
@@ -150,13 +152,21 @@ def test_bad_wall_clump_and_run_input_meets_clear_errors():
         sim.set_wall_velocity(3, (0, 0, 1))
 
 
-@pytest.mark.parametrize(("limit", "message"), [
-    ({"max_neighbours": 2}, "more neighbours within the skin than max_neighbours = 2"),
-])
-def test_crowded_particles_overflow_with_a_clear_error(limit, message):
-    sim = Simulation(model(), random_cluster(), [], gravity=(0, 0, 0), **limit)
-    with pytest.raises(UnstableSimulationError, match=message):
-        sim.run(5)
+def test_a_full_pair_book_grows_without_changing_a_bit():
+    """A book with room for 64 pairs grows at the rebuilds (keeping the histories it
+    carries) and the run is the same bits as with the roomy default book."""
+    runs = []
+    for tight in (False, True):
+        sim = Simulation(model(mu_s=0.4, mu_r=0.05, rolling="epsd"), random_cluster(), [],
+                         gravity=(0, 0, -9.81))
+        if tight:
+            sim._pairs = (pair_book(sim.state.n, 0), pair_book(sim.state.n, 0), sim._pairs[2])
+        sim.run(400)
+        runs.append((sim.state.position.copy(), sim.state.angular_velocity.copy(),
+                     sim._pairs[0][1].size))
+    assert runs[1][2] > 64  # it grew
+    assert np.array_equal(runs[0][0], runs[1][0])
+    assert np.array_equal(runs[0][1], runs[1][1])
 
 
 def test_fine_mesh_overflows_the_wall_candidates_with_a_clear_error():

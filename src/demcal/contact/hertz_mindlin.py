@@ -29,14 +29,19 @@ ROLLING_MODELS = {
     # EDEM's standard rolling friction: tau_i = -mu_r |F_n| R_i w_i/|w_i| with each particle's
     # own angular velocity and contact radius; torsion not removed.
     "standard": kernels.ROLL_STANDARD,
-    # LIGGGHTS' cdt: tau = -mu_r (k_n delta) R* w_r/|w_r|, w_r = w_i - w_j with its normal
-    # (torsion) part removed; k_n delta is the elastic normal force.
+    # LIGGGHTS' cdt: tau = -mu_r (k_n delta) R* w_r/|w_r|, w_r = w_i - w_j, then the normal
+    # (torsion) part of tau removed; k_n delta is the elastic normal force.
     "cdt_relative": kernels.ROLL_CDT,
     # Ai et al. (2011) elastic-plastic spring-dashpot, as LIGGGHTS' epsd: a spring torque
     # M += k_r w_r dt, k_r = 2.25 k_n mu_r^2 R*^2, capped at mu_r R* |F_n|, plus a dashpot
     # eta_r 2 sqrt(I_r k_r) below the cap; a static pile holds still instead of chattering.
     "epsd": kernels.ROLL_EPSD,
 }
+
+# Laws whose implementation has changed what they compute: their revision enters the digest
+# of a run (above 1), so a store re-runs what the old law computed. cdt_relative 2: the
+# torque normalised by the full relative spin, as LIGGGHTS does (it was the tangential part).
+LAW_REVISIONS = {"cdt_relative": 2}
 
 
 def damping_beta(restitution: float) -> float:

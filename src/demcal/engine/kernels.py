@@ -8,13 +8,15 @@ Flat arrays only, bundled in tuples so signatures stay short:
 - pair tables ``T = (e_star, g_star, beta, mu_s, mu_r, rolling, eta_r)``: (n_types, n_types)
   arrays so one compilation serves every parameter set, the rolling law's id and the epsd
   dashpot ratio.
-- the pair book ``P = (nbr, hist, touch)``: per sphere, the Verlet list of partners j > i
-  (-1 ends a row), and per slot the pair's ``HIST`` history numbers and whether it touches
-  now. History lives in the list slot, so a step neither searches nor copies it; a list
-  rebuild carries the touching pairs over. ``HIST`` = the tangential displacement (0:3),
-  the rolling-spring torque of ``epsd`` (3:6) and the last contact force on the sphere
-  (6:9, for observers). Wall contacts keep ``(old_partner, old_hist, new_partner,
-  new_hist)`` per sphere, alternating each step.
+- the pair book ``P = (start, nbr, hist, touch)``: the Verlet list of partners j > i of all
+  spheres in one packed run of slots (sphere i's are ``start[i]:start[i + 1]``), and per
+  slot the pair's ``HIST`` history numbers and whether it touches now. History lives in the
+  list slot, so a step neither searches nor copies it, and a step reads the book as one
+  stream; a rebuild writes a second book, carrying the touching pairs' history over, and
+  grows it when it is full. ``HIST`` = the tangential displacement (0:3), the
+  rolling-spring torque of ``epsd`` (3:6) and the last contact force on the sphere (6:9,
+  for observers). Wall contacts keep ``(old_partner, old_hist, new_partner, new_hist)`` per
+  sphere, alternating each step.
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
@@ -56,7 +58,6 @@ NOT_FINITE = 2
 TOO_FAST = 3
 DEEP_OVERLAP = 4
 WALL_OVERFLOW = 5
-NEIGHBOUR_OVERFLOW = 6
 WALL_HISTORY_OVERFLOW = 7
 
 
@@ -145,7 +146,9 @@ def rolling_torque(model, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz,
     """Rolling-resistance torques on i and j, and the epsd spring (m0, m1, m2) after.
 
     standard (EDEM): tau_i = -mu_r |F_n| R_ci w_i/|w_i|, tau_j likewise with w_j.
-    cdt (LIGGGHTS): w_r = (w_i - w_j) without its normal part; tau_i = -mu_r F_el R* w_r/|w_r|.
+    cdt (LIGGGHTS' ``rolling_model_cdt.h``): tau_i = -mu_r F_el R* w_r/|w_r|, w_r = w_i - w_j,
+    with its normal (torsion) part removed afterwards: a contact that also spins about its
+    normal gets |w_t|/|w_r| of the full torque.
     epsd (Ai et al. 2011, as LIGGGHTS' epsd): spring M += k_r w_r dt with
     k_r = 2.25 k_n mu_r^2 R*^2, k_n = F_el / delta, |M| <= mu_r R* |F_n|; below that limit a
     dashpot -eta_r 2 sqrt(I_r k_r) w_r is added; tau_i = -M - dashpot.
@@ -164,10 +167,10 @@ def rolling_torque(model, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz,
             tj0, tj1, tj2 = s * wjx, s * wjy, s * wjz
         return ti0, ti1, ti2, tj0, tj1, tj2, m0, m1, m2
     rx, ry, rz = wix - wjx, wiy - wjy, wiz - wjz
+    w = math.sqrt(rx * rx + ry * ry + rz * rz)  # cdt's norm: the full relative spin
     d = rx * nx + ry * ny + rz * nz
     rx, ry, rz = rx - d * nx, ry - d * ny, rz - d * nz
     if model == ROLL_CDT:
-        w = math.sqrt(rx * rx + ry * ry + rz * rz)
         if w == 0.0:
             return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, m0, m1, m2
         s = -mu_r * f_el * r_eff / w
@@ -236,68 +239,71 @@ def _cell_coords(x, y, z, frame):
 
 
 @njit
-def build_neighbours(pos, rad, body, skin, grid, P, scratch, flags):
+def build_neighbours(pos, rad, body, skin, grid, P, Q):
     """Verlet list: per sphere i, the spheres j > i of other bodies whose surfaces are
     within ``skin``, found through the cell list ``grid = (cell_size, cell_start,
-    cell_next, frame)`` and written into the pair book ``P = (nbr, hist, touch)``; pairs in
-    contact keep their history in their new slots. Valid while no sphere moves more than
-    skin / 2; a grid of one cell larger than the system makes it the all-pairs oracle of the
-    tests. ``scratch = (row, old_j, old_h)`` holds one row while it is renewed."""
-    nbr = P[0]
+    cell_next, frame)`` and written into the pair book ``Q`` (see the module), pairs in
+    contact in ``P`` keeping their history; returns ``Q``, or a larger book when it was
+    full. Valid while no sphere moves more than skin / 2; a grid of one cell larger than
+    the system makes it the all-pairs oracle of the tests."""
     build_cells(pos, body, grid[0] + skin, grid[1], grid[2], grid[3])
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
-    row = scratch[0]
-    for i in range(pos.shape[0]):
-        count = 0
-        if body[i] != REMOVED:
-            ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], frame)
-            for cx in range(max(ci[0] - 1, 0), min(ci[0] + 2, d0)):
-                for cy in range(max(ci[1] - 1, 0), min(ci[1] + 2, d1)):
-                    for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
-                        j = cell_start[(cx * d1 + cy) * d2 + cz]
-                        while j >= 0:
-                            dx = pos[j, 0] - pos[i, 0]
-                            dy = pos[j, 1] - pos[i, 1]
-                            dz = pos[j, 2] - pos[i, 2]
-                            reach = rad[i] + rad[j] + skin
-                            if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
-                                    and (body[i] < 0 or body[i] != body[j])):
-                                if count >= nbr.shape[1]:
-                                    flags[0], flags[1] = NEIGHBOUR_OVERFLOW, i
-                                    return
-                                row[count] = j
-                                count += 1
-                            j = cell_next[j]
-        _renew_row(P, scratch, i, count)
+    start, nbr, hist, touch = Q
+    n = pos.shape[0]
+    k = 0
+    for i in range(n):
+        start[i] = k
+        if body[i] == REMOVED:
+            continue
+        ci = _cell_coords(pos[i, 0], pos[i, 1], pos[i, 2], frame)
+        for cx in range(max(ci[0] - 1, 0), min(ci[0] + 2, d0)):
+            for cy in range(max(ci[1] - 1, 0), min(ci[1] + 2, d1)):
+                for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
+                    j = cell_start[(cx * d1 + cy) * d2 + cz]
+                    while j >= 0:
+                        dx = pos[j, 0] - pos[i, 0]
+                        dy = pos[j, 1] - pos[i, 1]
+                        dz = pos[j, 2] - pos[i, 2]
+                        reach = rad[i] + rad[j] + skin
+                        if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
+                                and (body[i] < 0 or body[i] != body[j])):
+                            if k == nbr.shape[0]:
+                                nbr, hist, touch = _grown(nbr, hist, touch, k, n)
+                            nbr[k] = j
+                            touch[k] = _carried(P, i, j, hist, k)
+                            k += 1
+                        j = cell_next[j]
+    start[n] = k
+    return start, nbr, hist, touch
 
 
 @njit(inline="always")
-def _renew_row(P, scratch, i, count):
-    """Row i of the pair book becomes the partners ``scratch[0][:count]``; the histories of
-    the pairs in contact (a pair in contact is always in the new list) move to their slots."""
-    nbr, hist, touch = P
-    row, old_j, old_h = scratch
-    m = 0
-    for p in range(nbr.shape[1]):
-        if nbr[i, p] < 0:
-            break
-        if touch[i, p]:
-            old_j[m] = nbr[i, p]
-            for k in range(HIST):
-                old_h[m, k] = hist[i, p, k]
-            m += 1
-        nbr[i, p] = -1
-        touch[i, p] = False
-    for q in range(count):
-        j = row[q]
-        nbr[i, q] = j
-        for a in range(m):
-            if old_j[a] == j:
-                touch[i, q] = True
-                for k in range(HIST):
-                    hist[i, q, k] = old_h[a, k]
-                break
+def _carried(P, i, j, hist, k):
+    """Whether the pair (i, j) touched in the old book ``P``; if so its history moves to
+    slot k of the new one."""
+    start, nbr, old, touch = P
+    for p in range(start[i], start[i + 1]):
+        if nbr[p] == j:
+            if touch[p]:
+                for m in range(HIST):
+                    hist[k, m] = old[p, m]
+                return True
+            return False
+    return False
+
+
+@njit
+def _grown(nbr, hist, touch, k, n):
+    """The book's slot arrays with room for more pairs, their first k slots kept."""
+    size = 2 * nbr.shape[0] + n
+    new_nbr = np.empty(size, np.int32)
+    new_hist = np.empty((size, HIST))
+    new_touch = np.empty(size, np.bool_)
+    new_nbr[:k] = nbr[:k]
+    new_hist[:k] = hist[:k]
+    new_touch[:k] = touch[:k]
+    return new_nbr, new_hist, new_touch
 
 
 @njit(inline="always")
@@ -308,12 +314,11 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
     compiler must assume any store may change any array, and reload)."""
     pos, vel, omg, rad, mass, mtype, _body = S
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
-    nbr, hist, touch = P
+    start, nbr, hist, touch = P
     n = pos.shape[0]
-    start = c * n // chunks
-    high = start
-    for i in range(start, (c + 1) * n // chunks):
-        if nbr[i, 0] < 0:
+    high = c * n // chunks
+    for i in range(c * n // chunks, (c + 1) * n // chunks):
+        if start[i] == start[i + 1]:
             continue
         if flags[0] != OK:
             break
@@ -321,10 +326,8 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
         ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
         oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
         f0 = f1 = f2 = t0 = t1 = t2 = 0.0
-        for q in range(nbr.shape[1]):
-            j = nbr[i, q]
-            if j < 0:
-                break
+        for q in range(start[i], start[i + 1]):
+            j = nbr[q]
             dx, dy, dz = pos[j, 0] - xi, pos[j, 1] - yi, pos[j, 2] - zi
             rsum = ri + rad[j]
             dist2 = dx * dx + dy * dy + dz * dz
@@ -332,8 +335,7 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
             reach = rsum + 0.5 * dt * (abs(ui - vel[j, 0]) + abs(vi - vel[j, 1])
                                        + abs(wi - vel[j, 2]))
             if dist2 >= reach * reach:
-                if touch[i, q]:
-                    touch[i, q] = False
+                touch[q] = False
                 continue
             dist = math.sqrt(dist2)
             inv = 1.0 / dist
@@ -342,8 +344,7 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
             # in reach this step: the overlap, moving at the normal speed, is > 0 within dt/2
             vn = (ui - vel[j, 0]) * nx + (vi - vel[j, 1]) * ny + (wi - vel[j, 2]) * nz
             if delta + 0.5 * abs(vn) * dt <= 0.0:
-                if touch[i, q]:
-                    touch[i, q] = False
+                touch[q] = False
                 continue
             if delta > max_overlap * min(ri, rad[j]):
                 flags[0], flags[1] = DEEP_OVERLAP, i
@@ -356,7 +357,11 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
             vx = ui - vel[j, 0] + r_ci * a0 + r_cj * b0
             vy = vi - vel[j, 1] + r_ci * a1 + r_cj * b1
             vz = wi - vel[j, 2] + r_ci * a2 + r_cj * b2
-            h = _history(hist, i, q if touch[i, q] else -1, nx, ny, nz)
+            x0 = x1 = x2 = m0 = m1 = m2 = fn_prev = 0.0
+            if touch[q]:  # its history (indexed here, see wall_forces)
+                x0, x1, x2 = hist[q, 0], hist[q, 1], hist[q, 2]
+                m0, m1, m2 = hist[q, 3], hist[q, 4], hist[q, 5]
+                fn_prev = -(hist[q, 6] * nx + hist[q, 7] * ny + hist[q, 8] * nz)
             tj = mtype[j]
             # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
             ai, aj = mi * ri ** 2, mass[j] * rad[j] ** 2
@@ -365,9 +370,12 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
                 r_ci, r_cj, ri * rad[j] / rsum, mi * mass[j] / (mi + mass[j]),
                 1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
                 beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
-                h[0], h[1], h[2], h[3], h[4], h[5], h[6])
-            touch[i, q] = True
-            _keep(hist, i, q, out)
+                x0, x1, x2, m0, m1, m2, fn_prev)
+            touch[q] = True
+            for k in range(6):
+                hist[q, k] = out[9 + k]
+            for k in range(3):
+                hist[q, 6 + k] = out[k]
             c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
             f0, f1, f2 = f0 + out[0], f1 + out[1], f2 + out[2]
             t0, t1, t2 = t0 + r_ci * c0 + out[3], t1 + r_ci * c1 + out[4], t2 + r_ci * c2 + out[5]
@@ -431,37 +439,6 @@ def _sum_chunks(force, torque, B, i):
                 torque[i, k] += bt[c - 1, i, k]
                 bf[c - 1, i, k] = 0.0
                 bt[c - 1, i, k] = 0.0
-
-
-@njit(inline="always")
-def _find_slot(partners, i, j):
-    """The slot of partner j in row i (filled from the front), or -1."""
-    for k in range(partners.shape[1]):
-        if partners[i, k] == j:
-            return k
-        if partners[i, k] < 0:
-            break
-    return -1
-
-
-@njit(inline="always")
-def _history(hist, i, slot, nx, ny, nz):
-    """The tangential and rolling springs of a contact slot and its last normal force
-    (the force on i along -n; zeros for a new contact)."""
-    if slot < 0:
-        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0
-    return (hist[i, slot, 0], hist[i, slot, 1], hist[i, slot, 2], hist[i, slot, 3],
-            hist[i, slot, 4], hist[i, slot, 5],
-            -(hist[i, slot, 6] * nx + hist[i, slot, 7] * ny + hist[i, slot, 8] * nz))
-
-
-@njit(inline="always")
-def _keep(hist, i, slot, out):
-    """Store a contact's new history (out[9:15]) and force on i (out[0:3])."""
-    for k in range(6):
-        hist[i, slot, k] = out[9 + k]
-    for k in range(3):
-        hist[i, slot, 6 + k] = out[k]
 
 
 # ---------------------------------------------------------------- walls
@@ -629,6 +606,7 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             if h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair loop)
                 scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
                 scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
+                scratch[m, 6], scratch[m, 7], scratch[m, 8] = nx, ny, nz
                 m += 1
         count = 0
         for a in range(m):
@@ -643,20 +621,33 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             if delta > max_overlap * rad[i]:
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 return
-            nx, ny, nz = _wall_normal(kind, geom, w, pos, i, scratch[a, 1], scratch[a, 2],
-                                      scratch[a, 3], h)
+            nx, ny, nz = scratch[a, 6], scratch[a, 7], scratch[a, 8]
             r_ci = rad[i] - delta
             a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
-            h = _history(old_hist, i, _find_slot(old_partner, i, w), nx, ny, nz)
+            # the element's history from the last step, if it touched then; indexed here,
+            # not in a helper: an array handed to one costs reference counting per contact
+            x0 = x1 = x2 = m0 = m1 = m2 = fn_prev = 0.0
+            for k in range(old_partner.shape[1]):
+                if old_partner[i, k] == w:
+                    x0, x1, x2 = old_hist[i, k, 0], old_hist[i, k, 1], old_hist[i, k, 2]
+                    m0, m1, m2 = old_hist[i, k, 3], old_hist[i, k, 4], old_hist[i, k, 5]
+                    fn_prev = -(old_hist[i, k, 6] * nx + old_hist[i, k, 7] * ny
+                                + old_hist[i, k, 8] * nz)
+                    break
+                if old_partner[i, k] < 0:
+                    break
             ti, tw = mtype[i], wtype[w]
             out = contact(delta, nx, ny, nz, vel[i, 0] + r_ci * a0 - wvel[w, 0],
                           vel[i, 1] + r_ci * a1 - wvel[w, 1], vel[i, 2] + r_ci * a2 - wvel[w, 2],
                           omg[i, 0], omg[i, 1], omg[i, 2], 0.0, 0.0, 0.0, r_ci, 0.0, rad[i],
                           mass[i], 1.4 * mass[i] * rad[i] ** 2, e_star[ti, tw], g_star[ti, tw],
                           beta[ti, tw], mu_s[ti, tw], mu_r[ti, tw], rolling, eta_r, dt,
-                          h[0], h[1], h[2], h[3], h[4], h[5], h[6])
+                          x0, x1, x2, m0, m1, m2, fn_prev)
             new_partner[i, count] = w
-            _keep(new_hist, i, count, out)
+            for k in range(6):
+                new_hist[i, count, k] = out[9 + k]
+            for k in range(3):
+                new_hist[i, count, 6 + k] = out[k]
             count += 1
             c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
             torque[i, 0] += r_ci * c0 + out[3]
@@ -820,16 +811,17 @@ def _gather_clumps(C, body, pos, force, torque, gravity):
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pairs, force,
               torque, est, bounds, max_speed, max_overlap, flags, parallel):
-    """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made.
+    """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made and the
+    pair books (the current one first: a rebuild writes the spare and may grow it).
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
     velocity estimates -> forces (particles, walls, gravity; clumps gather their members')
     -> half kick. Contact forces see the velocities at the new positions' time, estimated
     as v(t+dt/2) + a(t) dt/2 (``est`` = (vel_est, omg_est)): damping and tangential springs
     then act on the velocity of the same instant as the overlap, not half a step earlier,
-    which is what keeps the restitution right at coarse steps. ``pairs = (P, B, scratch)``:
-    the pair book (neighbour list with each pair's history), the chunk buffers of
-    ``particle_forces`` and the row scratch of ``build_neighbours``. The wall history
+    which is what keeps the restitution right at coarse steps. ``pairs = (P, Q, B)``:
+    the pair book (neighbour list with each pair's history), the spare book the next
+    rebuild writes, and the chunk buffers of ``particle_forces``. The wall history
     alternates between ``wall_hist``'s two buffers (swapped by the caller when the step
     count is odd). ``WL = (hist, cand, scratch, ref, shift, skin, load, impulse, near)``:
     wall history and candidate lists; the positions, wall travel and skin that decide when the
@@ -841,7 +833,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     """
     pos, vel, omg, rad, mass, mtype, body = S
     wall_hist, wall_cand, wall_scratch, ref_pos, shift, skin, load, impulse, near = WL
-    P, B, row_scratch = pairs
+    P, Q, B = pairs
     vel_est, omg_est = est
     S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
     WH_swap = (wall_hist[2], wall_hist[3], wall_hist[0], wall_hist[1])
@@ -890,7 +882,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
         if n_walls > 0:
             _move_walls(W, dt, shift)
         if _lists_stale(moved2, shift, skin):
-            build_neighbours(pos, rad, body, skin, grid, P, row_scratch, flags)
+            P, Q = build_neighbours(pos, rad, body, skin, grid, P, Q), P
             build_wall_candidates(pos, rad, body, W, skin, wall_cand, near, wall_hist, ref_pos,
                                   shift, flags)
         odd = s % 2 == 1
@@ -931,8 +923,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
                 flags[0], flags[1] = TOO_FAST, i
         if flags[0] != OK:
             flags[2] = step0 + s
-            return s
-    return n_steps
+            return s, P, Q
+    return n_steps, P, Q
 
 
 @njit(inline="always")

@@ -26,6 +26,14 @@ DEFAULT_MOTION_EVERY = 100
 PARALLEL_MIN_SPHERES = 2000
 
 
+def pair_book(n: int, slots_per_sphere: int = 6) -> tuple:
+    """An empty pair book for n spheres (``demcal.engine.kernels``): row starts, partners,
+    histories, touching flags; the rebuilds grow it when a bed needs more slots."""
+    size = slots_per_sphere * n + 64
+    return (np.zeros(n + 1, dtype=np.int64), np.full(size, -1, dtype=np.int32),
+            np.zeros((size, kernels.HIST)), np.zeros(size, dtype=np.bool_))
+
+
 class UnstableSimulationError(DemcalError):
     """The integration blew up or a contact became implausible; the message says what to do."""
 
@@ -65,8 +73,6 @@ class Simulation:
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
     max_wall_contacts : contact-history slots per particle for wall elements.
     max_wall_candidates : wall elements a particle may have within its radius plus the skin.
-    max_neighbours : Verlet-list slots per particle (partners j > i within the skin); each
-        slot keeps its pair's contact history.
     skin : the Verlet skin as a fraction of the largest radius; the neighbour and wall lists
         are rebuilt when particles and walls together moved half of it.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
@@ -81,7 +87,7 @@ class Simulation:
                  gravity=(0.0, 0.0, -9.81), dt: float | None = None,
                  max_speed: float = 100.0, max_overlap: float = 0.1,
                  max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY,
-                 bounds=None, max_neighbours: int = 24, skin: float = 0.3,
+                 bounds=None, skin: float = 0.3,
                  max_wall_contacts: int = 8, threads: int | None = None):
         self.model = model
         self.tables = model.tables()
@@ -127,7 +133,7 @@ class Simulation:
             raise ConfigError(f"skin = {skin}: must be in (0, 2] (a fraction of the radius)")
         self._skin = float(skin)
         self._setup_walls(max_wall_contacts, max_wall_candidates)
-        self._setup_grid(max_neighbours)
+        self._setup_grid()
 
     # ------------------------------------------------------------------ set-up
 
@@ -172,7 +178,7 @@ class Simulation:
             (np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST)),
              np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST))),
             np.full((n, max_candidates), -1, np.int64),  # candidate elements
-            np.zeros((max_candidates, 6)),  # per-particle scratch
+            np.zeros((max_candidates, 9)),  # per-particle scratch
             # when to rebuild the neighbour and wall lists (shared by both):
             np.full((n, 3), np.inf),  # positions at the last build (inf: stale at once)
             np.zeros(kind.size),  # wall travel since that build
@@ -206,26 +212,19 @@ class Simulation:
                               "3-vector [m/s^2]")
         return g
 
-    def _setup_grid(self, max_neighbours: int) -> None:
+    def _setup_grid(self) -> None:
         """Cells of the largest diameter plus the skin over the particles' bounding box, at
         most 8 per particle (a sparse spread gets larger cells), and the Verlet list."""
         n = self.state.n
         r_max = float(self.state.radius.max()) if n else 1.0
-        if max_neighbours < 1:
-            raise ConfigError(f"max_neighbours = {max_neighbours}: must be >= 1")
         self._grid = (2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
                       np.full(n, -1, dtype=np.int64), np.zeros(7))
-        k, extra = max_neighbours, kernels.FORCE_CHUNKS - 1
         self._pairs = (
-            # the pair book: partner j > i, its history, whether it touches i now
-            (np.full((n, k), -1, dtype=np.int64), np.zeros((n, k, kernels.HIST)),
-             np.zeros((n, k), dtype=np.bool_)),
+            pair_book(n), pair_book(n),  # the pair book and the spare the next rebuild writes
             # force and torque buffers of the chunks after the first, highest index written
-            (np.zeros((extra, n, 3)), np.zeros((extra, n, 3)),
-             np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)),
-            # one row of the book while it is renewed
-            (np.zeros(k, dtype=np.int64), np.zeros(k, dtype=np.int64),
-             np.zeros((k, kernels.HIST))))
+            (np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
+             np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
+             np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)))
 
     # ------------------------------------------------------------------ running
 
@@ -273,11 +272,12 @@ class Simulation:
         t = self.tables
         pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
                 t.rolling_model, t.rolling_damping)
-        done = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
+        done, book, spare = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
                                  1.0 / s.inertia, clumps, pair, self._walls, self._wall_book,
                                  self._grid, self._pairs, self._force, self._torque, self._est,
                                  self._bounds, self.max_speed, self.max_overlap, self._flags,
                                  self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
+        self._pairs = (book, spare, self._pairs[2])
         if done % 2 == 1:  # the latest histories are in the second buffers
             w = self._wall_book[0]
             self._wall_book = ((w[2], w[3], w[0], w[1]), *self._wall_book[1:])
@@ -301,8 +301,6 @@ class Simulation:
             kernels.WALL_HISTORY_OVERFLOW: f"{who} touches more wall elements than "
                                            f"max_wall_contacts = "
                                            f"{self._wall_book[0][0].shape[1]}; raise it",
-            kernels.NEIGHBOUR_OVERFLOW: f"{who} has more neighbours within the skin than "
-                                        f"max_neighbours = {self._pairs[0][0].shape[1]}; raise it",
             kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
                                    f"max_wall_candidates = {self._wall_book[1].shape[1]}; "
                                    "raise it or use a coarser mesh",
@@ -313,13 +311,15 @@ class Simulation:
 
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        return int(self._pairs[0][2].sum())
+        start, _, _, touch = self._pairs[0]
+        return int(touch[:start[-1]].sum())
 
     def particle_contacts(self) -> Contacts:
         """Particle-particle contacts at the latest step, each once (i < j)."""
-        partner, hist, touch = self._pairs[0]
-        i, slot = np.nonzero(touch)
-        return Contacts(i, partner[i, slot], hist[i, slot, 6:9].copy())
+        start, partner, hist, touch = self._pairs[0]
+        slot = np.nonzero(touch[:start[-1]])[0]
+        i = np.searchsorted(start, slot, side="right") - 1
+        return Contacts(i, partner[slot].astype(np.int64), hist[slot, 6:9].copy())
 
     def wall_contacts(self) -> Contacts:
         """Particle-wall contacts at the latest step; ``j`` is the wall's index."""

@@ -15,7 +15,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 import demcal
-from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.contact.hertz_mindlin import LAW_REVISIONS, HertzMindlin
 from demcal.engine.simulation import Simulation
 from demcal.errors import ConfigError, config_error_from_validation
 from demcal.liggghts import Deck, version
@@ -201,6 +201,9 @@ class Experiment(ABC):
                "params": params.model_dump(), "seed": seed, "engine": self.engine_version()}
         if self.protocol > 1:  # protocol 1 keeps the digests of before it was counted
             key["protocol"] = self.protocol
+        law = LAW_REVISIONS.get(self.config.rolling_model, 1)
+        if self.config.engine == "builtin" and law > 1:  # likewise per rolling law
+            key["law_revision"] = law
         text = json.dumps(key, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
 

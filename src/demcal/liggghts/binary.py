@@ -40,8 +40,9 @@ def executable() -> str:
 @functools.cache
 def _version_of(exe: str) -> str:
     try:
-        out = subprocess.run([exe, "-h"], capture_output=True, text=True, timeout=60,
-                             stdin=subprocess.DEVNULL).stdout
+        # -log none: LIGGGHTS would otherwise leave a log.liggghts in the user's folder
+        out = subprocess.run([exe, "-log", "none", "-h"], capture_output=True, text=True,
+                             timeout=60, stdin=subprocess.DEVNULL).stdout
     except (OSError, subprocess.TimeoutExpired) as err:
         raise LiggghtsNotFoundError(f"{exe}: cannot run it ({err}); {INSTALL_HINT}") from None
     match = re.search(r"Version (\S+ [0-9][^\s,]*)", out)
