@@ -1,6 +1,7 @@
 """Engine throughput, demcal beside LIGGGHTS, on the same cases (issue 3's benchmark).
 
 Usage: python benchmarks/engine.py [--quick] [--no-liggghts] [--steps N] [--settle N]
+[--repeat K]
 
 Cases (SN29 beans of 7.1 mm, the paper's SN29-acrylic and SN29-SN29 pair parameters,
 rolling law `cdt` on both engines, dt = 1.5e-5 s):
@@ -15,8 +16,9 @@ Prints per case and engine (N: particles left at the end; both engines drop thos
 the domain, beans rolling off the plate): particle-steps per second, µs per particle-step, time per
 contact, memory per particle; JIT compile time; the ratio demcal/LIGGGHTS throughput at
 equal cores: demcal on 1 and 2 threads (its pair loop runs in parallel from 2,000 spheres),
-LIGGGHTS on 1 and 2 MPI ranks.
-The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
+LIGGGHTS on 1 and 2 MPI ranks; with ``--repeat K`` the engines alternate K times per case
+and core count and each engine's best run is shown (this shared VM's speed drifts by tens of
+per cent within minutes, for both engines alike). The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
 """
 
 from __future__ import annotations
@@ -146,6 +148,17 @@ def run_demcal(case: Case, threads: int = 1) -> dict:
             "left": int((~state.removed).sum()), "bytes": sim.memory_bytes()}
 
 
+def _liggghts_rate(case: Case, ranks: int) -> dict:
+    """The case on LIGGGHTS: its timed loops' seconds, particle-steps per second, particles
+    left and memory per particle (the process's, kB)."""
+    lig = liggghts_side.run(case, ranks)
+    phases = list(zip(lig["loops"], lig["atoms"], case.phases, strict=True))
+    seconds = sum(t for t, _, p in phases if p.timed)
+    work = sum(a * p.steps for _, a, p in phases if p.timed)
+    return {"seconds": seconds, "rate": work / seconds, "left": lig["atoms"][-1],
+            "kb": lig["memory_mb"] * 1e3 / case.n}
+
+
 def _point(w: WallSpec):
     p = [0.0, 0.0, 0.0]
     p["xyz".index(w.axis)] = w.offset
@@ -171,6 +184,9 @@ def main() -> None:
     parser.add_argument("--no-liggghts", action="store_true", help="demcal side only")
     parser.add_argument("--steps", type=int, default=2000, help="timed steps per box")
     parser.add_argument("--settle", type=int, default=15000, help="untimed box steps first")
+    parser.add_argument("--repeat", type=int, default=1,
+                        help="runs per engine, alternating; the best of each is reported "
+                             "(3 on a shared machine, whose speed drifts)")
     args = parser.parse_args()
     sizes = [10_000] if args.quick else [1_000, 10_000, 100_000]
     cases = [repose_case()] + [box_case(n, args.settle, args.steps) for n in sizes]
@@ -182,30 +198,32 @@ def main() -> None:
     print(head)
     ratios = []
     for case in cases:
-        rates = {}
-        for threads in (1, 2):
-            d = run_demcal(case, threads)
-            # particle-steps: each phase's steps times the particles left at its end
-            rates[threads] = rate = d["work"] / d["seconds"]
-            per_contact = d["seconds"] / (case.timed_steps * max(d["contacts"], 1)) * 1e9
-            label = f"demcal {threads} thread"
-            print(f"{case.name:>10} {label:>15} {d['left']:>7} {case.timed_steps:>7} "
-                  f"{d['seconds']:>8.2f} {rate / 1e6:>13.3f} {1e6 / rate:>12.3f} "
-                  f"{per_contact:>10.0f} {d['bytes'] / case.n / 1e3:>8.2f}", flush=True)
-        if args.no_liggghts:
-            continue
-        for ranks in (1, 2):
-            lig = liggghts_side.run(case, ranks)
-            phases = list(zip(lig["loops"], lig["atoms"], case.phases, strict=True))
-            lig_s = sum(t for t, _, p in phases if p.timed)
-            lig_rate = sum(a * p.steps for _, a, p in phases if p.timed) / lig_s
-            print(f"{'':>10} {f'LIGGGHTS {ranks} rank':>15} {lig['atoms'][-1]:>7} "
-                  f"{case.timed_steps:>7} "
-                  f"{lig_s:>8.2f} {lig_rate / 1e6:>13.3f} {1e6 / lig_rate:>12.3f} {'':>10} "
-                  f"{lig['memory_mb'] * 1e3 / case.n:>8.2f}", flush=True)
-            ratios.append(rates[ranks] / lig_rate)
-            print(f"{'':>10} demcal/LIGGGHTS throughput at {ranks} core(s): "
-                  f"{rates[ranks] / lig_rate:.2f}")
+        for cores in (1, 2):
+            # the engines alternate, --repeat times; each keeps its best (least disturbed) run
+            best, best_lig = None, None
+            for _ in range(args.repeat):
+                d = run_demcal(case, cores)
+                d["rate"] = d["work"] / d["seconds"]  # each phase's steps x particles left
+                best = d if best is None or d["rate"] > best["rate"] else best
+                if not args.no_liggghts:
+                    lig = _liggghts_rate(case, cores)
+                    best_lig = lig if best_lig is None or lig["rate"] > best_lig["rate"] \
+                        else best_lig
+            rate = best["rate"]
+            per_contact = best["seconds"] / (case.timed_steps * max(best["contacts"], 1)) * 1e9
+            print(f"{case.name:>10} {f'demcal {cores} thread':>15} {best['left']:>7} "
+                  f"{case.timed_steps:>7} {best['seconds']:>8.2f} {rate / 1e6:>13.3f} "
+                  f"{1e6 / rate:>12.3f} {per_contact:>10.0f} "
+                  f"{best['bytes'] / case.n / 1e3:>8.2f}", flush=True)
+            if best_lig is None:
+                continue
+            lig_rate = best_lig["rate"]
+            print(f"{'':>10} {f'LIGGGHTS {cores} rank':>15} {best_lig['left']:>7} "
+                  f"{case.timed_steps:>7} {best_lig['seconds']:>8.2f} {lig_rate / 1e6:>13.3f} "
+                  f"{1e6 / lig_rate:>12.3f} {'':>10} {best_lig['kb']:>8.2f}", flush=True)
+            ratios.append(rate / lig_rate)
+            print(f"{'':>10} demcal/LIGGGHTS throughput at {cores} core(s): "
+                  f"{rate / lig_rate:.2f}", flush=True)
     if ratios:
         print(f"min demcal/LIGGGHTS throughput ratio: {min(ratios):.2f}")
 
