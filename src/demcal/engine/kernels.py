@@ -20,7 +20,8 @@ Flat arrays only, bundled in tuples so signatures stay short:
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
-Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop.
+Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop but a pair
+book growing at a rebuild (``_grown``).
 """
 
 from __future__ import annotations
