@@ -272,11 +272,11 @@ class Simulation:
         t = self.tables
         pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
                 t.rolling_model, t.rolling_damping)
-        done, book, spare = kernels.run_steps(steps, self.step, self.dt, self.gravity, spheres,
-                                 1.0 / s.inertia, clumps, pair, self._walls, self._wall_book,
-                                 self._grid, self._pairs, self._force, self._torque, self._est,
-                                 self._bounds, self.max_speed, self.max_overlap, self._flags,
-                                 self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
+        done, book, spare = kernels.run_steps(
+            steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps, pair,
+            self._walls, self._wall_book, self._grid, self._pairs, self._force, self._torque,
+            self._est, self._bounds, self.max_speed, self.max_overlap, self._flags,
+            self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
         self._pairs = (book, spare, self._pairs[2])
         if done % 2 == 1:  # the latest histories are in the second buffers
             w = self._wall_book[0]
