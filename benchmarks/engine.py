@@ -18,7 +18,8 @@ contact, memory per particle; JIT compile time; the ratio demcal/LIGGGHTS throug
 equal cores: demcal on 1 and 2 threads (its pair loop runs in parallel from 2,000 spheres),
 LIGGGHTS on 1 and 2 MPI ranks; with ``--repeat K`` the engines alternate K times per case
 and core count and each engine's best run is shown (this shared VM's speed drifts by tens of
-per cent within minutes, for both engines alike). The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
+per cent within minutes, for both engines alike). The last line reads
+``min demcal/LIGGGHTS throughput ratio: X.XX``.
 """
 
 from __future__ import annotations

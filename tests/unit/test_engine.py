@@ -38,7 +38,7 @@ def _forces(sim, brute):
                                     pair_book(n), pair_book(n, 1))
     kernels.particle_forces(spheres, pair, book, sim.dt, force, torque, 0.5, flags, buffers)
     assert flags[0] == kernels.OK
-    start, partners, _, touch = book
+    start, partners, _, touch = book[:4]
     rows = np.repeat(np.arange(n), np.diff(start))
     pairs = {(int(rows[q]), int(partners[q])) for q in np.nonzero(touch[:start[-1]])[0]}
     return force, torque, pairs

@@ -3,6 +3,8 @@
 import os
 
 import numba
+from numba.core import cpu, options
+from numba.core.compiler import Flags
 
 # The parallel layer: OpenMP starts a parallel loop in ~4 us on the project machine, numba's
 # workqueue in ~100 us and TBB in ~360 us (measured), which would cost more than a step of a
@@ -15,7 +17,19 @@ if "NUMBA_THREADING_LAYER" not in os.environ:
 # contraction: it was 7 % faster on the dense box, but a process that compiled the kernels
 # and one that loaded them from the cache then gave different bits (and different repose
 # piles) for the same run.
-JIT_FLAGS = {"cache": True, "fastmath": False, "nogil": True}
+# error_model="numpy": a float division by zero gives inf or nan (which the step loop
+# reports as a non-finite value) instead of a test and a branch per division, which would
+# keep loops from being vectorised.
+JIT_FLAGS = {"cache": True, "fastmath": False, "nogil": True, "error_model": "numpy"}
+
+# numba has the ``noalias`` compiler flag (its parallel loops use it) but no jit option for
+# it: registered here. On a kernel whose array arguments never share memory, it lets LLVM
+# vectorise loops that read arrays by index (gathers) and write others, which it must
+# otherwise assume may overlap. Without the flag (a numba that renamed it) the same code
+# runs, scalar.
+if not hasattr(cpu.CPUTargetOptions, "noalias") and "noalias" in Flags.options:
+    cpu.CPUTargetOptions.noalias = options._mapping("noalias")
+NOALIAS = {"noalias": True} if hasattr(cpu.CPUTargetOptions, "noalias") else {}
 
 
 def njit(*args, **kwargs):

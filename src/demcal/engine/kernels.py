@@ -31,10 +31,15 @@ import math
 import numba
 import numpy as np
 
-from demcal.engine.jit import njit
+from demcal.engine.jit import NOALIAS, njit
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HIST = 9  # numbers kept per contact
+# Rows of the pair book's ``lanes``, the per-slot results of its contact pass besides the
+# history: the torque terms r_ci n x f_t (3) and the rolling torque (3) on i, the whole
+# torque on j (3), and whether the overlap is too deep (1).
+ARM_I, ROLL_I, TORQUE_J, TOO_DEEP = 0, 3, 6, 9
+LANES = 10
 # Fixed chunks of the parallel pair loop: the results are the same bits on any thread count.
 FORCE_CHUNKS = 4
 
@@ -63,11 +68,19 @@ WALL_HISTORY_OVERFLOW = 7
 
 
 @njit(inline="always")
+def _sqrt(x):
+    """The square root, as LLVM's intrinsic: ``math.sqrt`` is a call into libm (which may
+    set errno) where LLVM cannot prove x >= 0, and a call keeps a loop from being
+    vectorised. The same bits: both are correctly rounded."""
+    return x ** 0.5
+
+
+@njit(inline="always")
 def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
-@njit
+@njit(forceinline=True)
 def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r_cj,
             r_eff, m_eff, i_roll, e_star, g_star, beta, mu_s, mu_r, rolling, eta_r, dt,
             x0, x1, x2, m0, m1, m2, fn_prev):
@@ -85,7 +98,7 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
     """
     vn = vx * nx + vy * ny + vz * nz  # > 0: approaching
     d = max(delta, 0.0)
-    sqrt_rd = math.sqrt(r_eff * d)
+    sqrt_rd = _sqrt(r_eff * d)
     s_t = 8.0 * g_star * sqrt_rd
     # The normal force is the mean over the step around now of the overlap moving at vn
     # (w: half its travel), so its impulse F dt holds where a contact starts or ends inside
@@ -95,15 +108,15 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
     if w <= 0.01 * d:
         u2 = (w / d) ** 2 if d > 0.0 else 0.0
         f_el = 4.0 / 3.0 * e_star * sqrt_rd * d * (1.0 + u2 * (0.125 + 0.0046875 * u2))
-        g_n = (2.0 * SQRT_5_6 * beta * math.sqrt(2.0 * e_star * sqrt_rd * m_eff)
+        g_n = (2.0 * SQRT_5_6 * beta * _sqrt(2.0 * e_star * sqrt_rd * m_eff)
                * (1.0 - u2 * (0.03125 + 0.0075195312 * u2)))
     else:
         hi, lo = delta + w, max(delta - w, 0.0)
-        sh, sl = math.sqrt(hi), math.sqrt(lo)
-        root_r = math.sqrt(r_eff)
+        sh, sl = _sqrt(hi), _sqrt(lo)
+        root_r = _sqrt(r_eff)
         f_el = 4.0 / 3.0 * e_star * root_r * (hi * hi * sh - lo * lo * sl) / (5.0 * w)
-        g_n = (2.0 * SQRT_5_6 * beta * math.sqrt(2.0 * e_star * root_r * m_eff)
-               * 2.0 * (hi * math.sqrt(sh) - lo * math.sqrt(sl)) / (5.0 * w))
+        g_n = (2.0 * SQRT_5_6 * beta * _sqrt(2.0 * e_star * root_r * m_eff)
+               * 2.0 * (hi * _sqrt(sh) - lo * _sqrt(sl)) / (5.0 * w))
     # vn is estimated from the last step's forces; this contact's own change of force since
     # then changes vn by -(dt/2)(f_n - fn_prev)/m*: solved for f_n (implicit in its damping)
     k = 0.5 * g_n * dt / m_eff
@@ -120,7 +133,7 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
         x0, x1, x2 = x0 - d * nx, x1 - d * ny, x2 - d * nz
         new2 = x0 * x0 + x1 * x1 + x2 * x2
         if new2 > 0.0:
-            keep = math.sqrt(old2 / new2)
+            keep = _sqrt(old2 / new2)
             x0, x1, x2 = x0 * keep, x1 * keep, x2 * keep
     x0, x1, x2 = x0 + tx * dt, x1 + ty * dt, x2 + tz * dt
     fx, fy, fz = -s_t * x0, -s_t * x1, -s_t * x2
@@ -128,11 +141,11 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
     f_max = mu_s * abs(f_n)
     if f_el_t2 > f_max * f_max:
         # sliding: the spring stretches no further than the Coulomb limit
-        ratio = f_max / math.sqrt(f_el_t2)
+        ratio = f_max / _sqrt(f_el_t2)
         x0, x1, x2 = x0 * ratio, x1 * ratio, x2 * ratio
         fx, fy, fz = fx * ratio, fy * ratio, fz * ratio
     else:
-        g_t = 2.0 * SQRT_5_6 * beta * math.sqrt(s_t * m_eff)
+        g_t = 2.0 * SQRT_5_6 * beta * _sqrt(s_t * m_eff)
         fx, fy, fz = fx - g_t * tx, fy - g_t * ty, fz - g_t * tz
     ti0, ti1, ti2, tj0, tj1, tj2, m0, m1, m2 = rolling_torque(
         rolling, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz, wix, wiy, wiz,
@@ -158,17 +171,17 @@ def rolling_torque(model, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz,
         return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, m0, m1, m2
     if model == ROLL_STANDARD:
         ti0 = ti1 = ti2 = tj0 = tj1 = tj2 = 0.0
-        w = math.sqrt(wix * wix + wiy * wiy + wiz * wiz)
+        w = _sqrt(wix * wix + wiy * wiy + wiz * wiz)
         if w > 0.0:
             s = -mu_r * abs(f_n) * r_ci / w
             ti0, ti1, ti2 = s * wix, s * wiy, s * wiz
-        w = math.sqrt(wjx * wjx + wjy * wjy + wjz * wjz)
+        w = _sqrt(wjx * wjx + wjy * wjy + wjz * wjz)
         if w > 0.0 and r_cj > 0.0:
             s = -mu_r * abs(f_n) * r_cj / w
             tj0, tj1, tj2 = s * wjx, s * wjy, s * wjz
         return ti0, ti1, ti2, tj0, tj1, tj2, m0, m1, m2
     rx, ry, rz = wix - wjx, wiy - wjy, wiz - wjz
-    w = math.sqrt(rx * rx + ry * ry + rz * rz)  # cdt's norm: the full relative spin
+    w = _sqrt(rx * rx + ry * ry + rz * rz)  # cdt's norm: the full relative spin
     d = rx * nx + ry * ny + rz * nz
     rx, ry, rz = rx - d * nx, ry - d * ny, rz - d * nz
     if model == ROLL_CDT:
@@ -178,13 +191,13 @@ def rolling_torque(model, mu_r, f_n, f_el, delta, r_eff, r_ci, r_cj, nx, ny, nz,
         return s * rx, s * ry, s * rz, -s * rx, -s * ry, -s * rz, m0, m1, m2
     k_r = 2.25 * (f_el / delta) * mu_r * mu_r * r_eff * r_eff
     m0, m1, m2 = m0 + k_r * rx * dt, m1 + k_r * ry * dt, m2 + k_r * rz * dt
-    m = math.sqrt(m0 * m0 + m1 * m1 + m2 * m2)
+    m = _sqrt(m0 * m0 + m1 * m1 + m2 * m2)
     m_max = mu_r * r_eff * abs(f_n)
     c = 0.0
     if m > m_max:  # fully mobilised: plastic rolling, no dashpot
         m0, m1, m2 = m0 * m_max / m, m1 * m_max / m, m2 * m_max / m
     else:
-        c = eta_r * 2.0 * math.sqrt(i_roll * k_r)
+        c = eta_r * 2.0 * _sqrt(i_roll * k_r)
     t0, t1, t2 = m0 + c * rx, m1 + c * ry, m2 + c * rz
     return -t0, -t1, -t2, t0, t1, t2, m0, m1, m2
 
@@ -250,7 +263,7 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
     build_cells(pos, body, grid[0] + skin, grid[1], grid[2], grid[3])
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
-    start, nbr, hist, touch = Q
+    start, nbr, hist, touch, owner, lanes = Q
     n = pos.shape[0]
     k = 0
     for i in range(n):
@@ -270,122 +283,195 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
                         if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
                                 and (body[i] < 0 or body[i] != body[j])):
                             if k == nbr.shape[0]:
-                                nbr, hist, touch = _grown(nbr, hist, touch, k, n)
+                                nbr, hist, touch, owner, lanes = _grown(
+                                    nbr, hist, touch, owner, k, n)
                             nbr[k] = j
+                            owner[k] = i
                             touch[k] = _carried(P, i, j, hist, k)
                             k += 1
                         j = cell_next[j]
     start[n] = k
-    return start, nbr, hist, touch
+    return start, nbr, hist, touch, owner, lanes
 
 
 @njit(inline="always")
 def _carried(P, i, j, hist, k):
     """Whether the pair (i, j) touched in the old book ``P``; if so its history moves to
     slot k of the new one."""
-    start, nbr, old, touch = P
+    start, nbr, old, touch = P[:4]
     for p in range(start[i], start[i + 1]):
         if nbr[p] == j:
             if touch[p]:
                 for m in range(HIST):
-                    hist[k, m] = old[p, m]
+                    hist[m, k] = old[m, p]
                 return True
             return False
     return False
 
 
 @njit
-def _grown(nbr, hist, touch, k, n):
+def _grown(nbr, hist, touch, owner, k, n):
     """The book's slot arrays with room for more pairs, their first k slots kept."""
     size = 2 * nbr.shape[0] + n
     new_nbr = np.empty(size, np.int32)
-    new_hist = np.empty((size, HIST))
+    new_hist = np.empty((HIST, size))
     new_touch = np.empty(size, np.bool_)
+    new_owner = np.empty(size, np.int32)
     new_nbr[:k] = nbr[:k]
-    new_hist[:k] = hist[:k]
+    new_hist[:, :k] = hist[:, :k]
     new_touch[:k] = touch[:k]
-    return new_nbr, new_hist, new_touch
+    new_owner[:k] = owner[:k]
+    return new_nbr, new_hist, new_touch, new_owner, np.empty((LANES, size))
+
+
+@njit(forceinline=True)
+def _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi, law):
+    """The contact of every slot q in lo:hi of the pair book: whether the pair is in reach
+    this step (``touch``), its new history and force on i (``hist``) and its torque terms
+    (``lanes``), for ``add_contacts`` to add up; ``hist`` and ``lanes`` are tuples of their
+    rows, the rolling ``law`` a constant (see ``pair_contacts``).
+
+    Every slot is computed, touching or not, and nothing is written but the slot's own
+    entries (its history only means something while it touches): the loop has no branch
+    LLVM cannot turn into a select and no two iterations write the same place, so it is
+    vectorised, four slots at a time. The arithmetic is that of ``contact`` on each slot
+    alone: the results are the same bits as one contact at a time."""
+    pos, vel, omg, rad, mass, mtype, _body = S
+    e_star, g_star, beta, mu_s, mu_r, _rolling, eta_r = T
+    # q unsigned: numba then adds no test for negative (from the end) indices, which would
+    # keep LLVM from seeing that the slots' rows are read and written in a stride-1 run
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        q = first + np.uint64(k)
+        i, j = owner[q], nbr[q]
+        ri, rj = rad[i], rad[j]
+        dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+        ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
+        rsum = ri + rj
+        dist2 = dx * dx + dy * dy + dz * dz
+        # a bound of the normal speed first: far pairs need not be in reach
+        reach = rsum + 0.5 * dt * (abs(ux) + abs(uy) + abs(uz))
+        dist = _sqrt(dist2)
+        inv = 1.0 / dist
+        nx, ny, nz = dx * inv, dy * inv, dz * inv
+        delta = rsum - dist
+        # in reach this step: the overlap, moving at the normal speed, is > 0 within dt/2
+        vn = ux * nx + uy * ny + uz * nz
+        hit = (not dist2 >= reach * reach) & (not delta + 0.5 * abs(vn) * dt <= 0.0)
+        r_ci = ri - 0.5 * delta
+        r_cj = rj - 0.5 * delta
+        # velocity of i relative to j at the contact point
+        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
+        oxj, oyj, ozj = omg[j, 0], omg[j, 1], omg[j, 2]
+        a0, a1, a2 = _cross(oxi, oyi, ozi, nx, ny, nz)
+        b0, b1, b2 = _cross(oxj, oyj, ozj, nx, ny, nz)
+        vx = ux + r_ci * a0 + r_cj * b0
+        vy = uy + r_ci * a1 + r_cj * b1
+        vz = uz + r_ci * a2 + r_cj * b2
+        # its history, if it touched at the last step (selected, not multiplied: the rows
+        # of a slot out of touch hold anything)
+        was = touch[q]
+        x0 = hist[0][q] if was else 0.0
+        x1 = hist[1][q] if was else 0.0
+        x2 = hist[2][q] if was else 0.0
+        m0 = hist[3][q] if was else 0.0
+        m1 = hist[4][q] if was else 0.0
+        m2 = hist[5][q] if was else 0.0
+        fn_prev = -(hist[6][q] * nx + hist[7][q] * ny + hist[8][q] * nz) if was else 0.0
+        ti, tj = mtype[i], mtype[j]
+        mi, mj = mass[i], mass[j]
+        # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
+        ai, aj = mi * ri ** 2, mj * rj ** 2
+        out = contact(
+            delta, nx, ny, nz, vx, vy, vz, oxi, oyi, ozi, oxj, oyj, ozj,
+            r_ci, r_cj, ri * rj / rsum, mi * mj / (mi + mj),
+            1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
+            beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], law, eta_r, dt,
+            x0, x1, x2, m0, m1, m2, fn_prev)
+        touch[q] = hit
+        # written out, not as loops over k: a tuple indexed by a loop variable is a loop LLVM
+        # does not unroll, and only innermost loops are vectorised
+        hist[0][q], hist[1][q], hist[2][q] = out[9], out[10], out[11]
+        hist[3][q], hist[4][q], hist[5][q] = out[12], out[13], out[14]
+        hist[6][q], hist[7][q], hist[8][q] = out[0], out[1], out[2]
+        c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
+        lanes[ARM_I][q], lanes[ARM_I + 1][q], lanes[ARM_I + 2][q] = r_ci * c0, r_ci * c1, r_ci * c2
+        lanes[ROLL_I][q], lanes[ROLL_I + 1][q], lanes[ROLL_I + 2][q] = out[3], out[4], out[5]
+        lanes[TORQUE_J][q] = r_cj * c0 + out[6]
+        lanes[TORQUE_J + 1][q] = r_cj * c1 + out[7]
+        lanes[TORQUE_J + 2][q] = r_cj * c2 + out[8]
+        lanes[TOO_DEEP][q] = 1.0 if delta > max_overlap * min(ri, rj) else 0.0
+
+
+# One compiled contact pass per rolling law, the law a constant in it: with all three laws
+# in one loop (selected per slot), LLVM's cost model finds vectorising not worth it. Their
+# arguments never share memory (``noalias``: the rows are disjoint views).
+@njit(**NOALIAS)
+def _pair_contacts_standard(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi):
+    _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi,
+                   ROLL_STANDARD)
+
+
+@njit(**NOALIAS)
+def _pair_contacts_cdt(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi):
+    _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi, ROLL_CDT)
+
+
+@njit(**NOALIAS)
+def _pair_contacts_epsd(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi):
+    _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi, ROLL_EPSD)
 
 
 @njit(inline="always")
-def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
-    """The contacts of chunk c of the spheres i with their partners j > i in the pair book
-    ``P``, added into ``fo`` (force) and ``to`` (torque); ``top[c]`` receives the highest
-    sphere index written. Arrays are only indexed here; sphere i's values are held in locals (the
-    compiler must assume any store may change any array, and reload)."""
-    pos, vel, omg, rad, mass, mtype, _body = S
-    e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
-    start, nbr, hist, touch = P
-    n = pos.shape[0]
+def pair_contacts(S, T, P, dt, max_overlap, lo, hi):
+    """``_pair_contacts`` on slots lo:hi of the pair book ``P`` with the pair table's law,
+    ``hist`` and ``lanes`` handed over as their rows: LLVM must otherwise check at run time
+    that the rows of one array do not overlap, and gives up (too many checks)."""
+    _start, nbr, hist, touch, owner, lanes = P
+    h = (hist[0], hist[1], hist[2], hist[3], hist[4], hist[5], hist[6], hist[7], hist[8])
+    r = (lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7],
+         lanes[8], lanes[9])
+    rolling = T[5]
+    if rolling == ROLL_STANDARD:
+        _pair_contacts_standard(S, T, nbr, owner, touch, h, r, dt, max_overlap, lo, hi)
+    elif rolling == ROLL_CDT:
+        _pair_contacts_cdt(S, T, nbr, owner, touch, h, r, dt, max_overlap, lo, hi)
+    else:
+        _pair_contacts_epsd(S, T, nbr, owner, touch, h, r, dt, max_overlap, lo, hi)
+
+
+@njit(inline="always")
+def add_contacts(c, chunks, P, flags, fo, to, top):
+    """Add the touching slots of chunk c of the spheres (computed by ``pair_contacts``)
+    into ``fo`` (force) and ``to`` (torque): each sphere i's own, and its partners j > i
+    the opposite; ``top[c]`` receives the highest sphere index written. Sphere by sphere
+    in index order, as one contact at a time would."""
+    start, nbr, hist, touch, _owner, lanes = P
+    n = start.shape[0] - 1
     high = c * n // chunks
     for i in range(c * n // chunks, (c + 1) * n // chunks):
         if start[i] == start[i + 1]:
             continue
         if flags[0] != OK:
             break
-        xi, yi, zi, ri, mi, ti = pos[i, 0], pos[i, 1], pos[i, 2], rad[i], mass[i], mtype[i]
-        ui, vi, wi = vel[i, 0], vel[i, 1], vel[i, 2]
-        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
         f0 = f1 = f2 = t0 = t1 = t2 = 0.0
         for q in range(start[i], start[i + 1]):
-            j = nbr[q]
-            dx, dy, dz = pos[j, 0] - xi, pos[j, 1] - yi, pos[j, 2] - zi
-            rsum = ri + rad[j]
-            dist2 = dx * dx + dy * dy + dz * dz
-            # a bound of the normal speed first: far pairs skip the square root
-            reach = rsum + 0.5 * dt * (abs(ui - vel[j, 0]) + abs(vi - vel[j, 1])
-                                       + abs(wi - vel[j, 2]))
-            if dist2 >= reach * reach:
-                touch[q] = False
+            if not touch[q]:
                 continue
-            dist = math.sqrt(dist2)
-            inv = 1.0 / dist
-            nx, ny, nz = dx * inv, dy * inv, dz * inv
-            delta = rsum - dist
-            # in reach this step: the overlap, moving at the normal speed, is > 0 within dt/2
-            vn = (ui - vel[j, 0]) * nx + (vi - vel[j, 1]) * ny + (wi - vel[j, 2]) * nz
-            if delta + 0.5 * abs(vn) * dt <= 0.0:
-                touch[q] = False
-                continue
-            if delta > max_overlap * min(ri, rad[j]):
+            if lanes[TOO_DEEP, q] != 0.0:
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 break
-            r_ci = ri - 0.5 * delta
-            r_cj = rad[j] - 0.5 * delta
-            # velocity of i relative to j at the contact point
-            a0, a1, a2 = _cross(oxi, oyi, ozi, nx, ny, nz)
-            b0, b1, b2 = _cross(omg[j, 0], omg[j, 1], omg[j, 2], nx, ny, nz)
-            vx = ui - vel[j, 0] + r_ci * a0 + r_cj * b0
-            vy = vi - vel[j, 1] + r_ci * a1 + r_cj * b1
-            vz = wi - vel[j, 2] + r_ci * a2 + r_cj * b2
-            x0 = x1 = x2 = m0 = m1 = m2 = fn_prev = 0.0
-            if touch[q]:  # its history (indexed here, see wall_forces)
-                x0, x1, x2 = hist[q, 0], hist[q, 1], hist[q, 2]
-                m0, m1, m2 = hist[q, 3], hist[q, 4], hist[q, 5]
-                fn_prev = -(hist[q, 6] * nx + hist[q, 7] * ny + hist[q, 8] * nz)
-            tj = mtype[j]
-            # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
-            ai, aj = mi * ri ** 2, mass[j] * rad[j] ** 2
-            out = contact(
-                delta, nx, ny, nz, vx, vy, vz, oxi, oyi, ozi, omg[j, 0], omg[j, 1], omg[j, 2],
-                r_ci, r_cj, ri * rad[j] / rsum, mi * mass[j] / (mi + mass[j]),
-                1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
-                beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], rolling, eta_r, dt,
-                x0, x1, x2, m0, m1, m2, fn_prev)
-            touch[q] = True
-            for k in range(6):
-                hist[q, k] = out[9 + k]
-            for k in range(3):
-                hist[q, 6 + k] = out[k]
-            c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
-            f0, f1, f2 = f0 + out[0], f1 + out[1], f2 + out[2]
-            t0, t1, t2 = t0 + r_ci * c0 + out[3], t1 + r_ci * c1 + out[4], t2 + r_ci * c2 + out[5]
-            fo[j, 0] -= out[0]
-            fo[j, 1] -= out[1]
-            fo[j, 2] -= out[2]
-            to[j, 0] += r_cj * c0 + out[6]
-            to[j, 1] += r_cj * c1 + out[7]
-            to[j, 2] += r_cj * c2 + out[8]
+            j = nbr[q]
+            f0, f1, f2 = f0 + hist[6, q], f1 + hist[7, q], f2 + hist[8, q]
+            t0 = t0 + lanes[ARM_I, q] + lanes[ROLL_I, q]
+            t1 = t1 + lanes[ARM_I + 1, q] + lanes[ROLL_I + 1, q]
+            t2 = t2 + lanes[ARM_I + 2, q] + lanes[ROLL_I + 2, q]
+            fo[j, 0] -= hist[6, q]
+            fo[j, 1] -= hist[7, q]
+            fo[j, 2] -= hist[8, q]
+            to[j, 0] += lanes[TORQUE_J, q]
+            to[j, 1] += lanes[TORQUE_J + 1, q]
+            to[j, 2] += lanes[TORQUE_J + 2, q]
             high = max(high, j)
         fo[i, 0] += f0
         fo[i, 1] += f1
@@ -400,30 +486,37 @@ def _pair_chunk(c, chunks, S, T, P, dt, max_overlap, flags, fo, to, top):
 def particle_forces(S, T, P, dt, force, torque, max_overlap, flags, B):
     """Add particle-particle contact forces and torques, updating the pair book ``P``.
 
-    The spheres are cut into ``FORCE_CHUNKS`` fixed chunks (run in parallel by
-    ``particle_forces_parallel``): chunk 0 adds into ``force`` and ``torque``, chunk c > 0
-    into its own buffers ``B = (bf, bt, top)`` (c - 1; zero on entry, left zero), added in
-    chunk order over the spheres it wrote (``top[c]``: the highest) at the end. The bits
-    depend on the chunk count only: serial and parallel, any threads, give the same result.
+    First every slot's contact (``pair_contacts``), then their sums: the spheres are cut
+    into ``FORCE_CHUNKS`` fixed chunks (run in parallel by ``particle_forces_parallel``):
+    chunk 0 adds into ``force`` and ``torque``, chunk c > 0 into its own buffers
+    ``B = (bf, bt, top)`` (c - 1; zero on entry, left zero), added in chunk order over the
+    spheres it wrote (``top[c]``: the highest) at the end. The bits depend on the chunk
+    count only: serial and parallel, any threads, give the same result.
     """
     bf, bt, top = B
+    pair_contacts(S, T, P, dt, max_overlap, 0, P[0][force.shape[0]])
     for c in range(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        _pair_chunk(c, FORCE_CHUNKS, S, T, P, dt, max_overlap, flags, fo, to, top)
+        add_contacts(c, FORCE_CHUNKS, P, flags, fo, to, top)
     for i in range(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
 
 @njit(parallel=True)
 def particle_forces_parallel(S, T, P, dt, force, torque, max_overlap, flags, B):
-    """``particle_forces`` with the chunks on parallel threads. One call site of the inlined
-    chunk: with two (an if/else on c) numba 0.68 lost the writes to ``top``."""
+    """``particle_forces`` with the slots and the chunks on parallel threads. One call
+    site of the inlined chunk: with two (an if/else on c) numba 0.68 lost the writes to
+    ``top``."""
     bf, bt, top = B
+    slots = P[0][force.shape[0]]
+    for c in numba.prange(FORCE_CHUNKS):
+        pair_contacts(S, T, P, dt, max_overlap, c * slots // FORCE_CHUNKS,
+                      (c + 1) * slots // FORCE_CHUNKS)
     for c in numba.prange(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        _pair_chunk(c, FORCE_CHUNKS, S, T, P, dt, max_overlap, flags, fo, to, top)
+        add_contacts(c, FORCE_CHUNKS, P, flags, fo, to, top)
     for i in numba.prange(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
@@ -476,11 +569,11 @@ def closest_point(kind, g, w, px, py, pz):
         rx, ry, rz = px - g[w, 0], py - g[w, 1], pz - g[w, 2]
         t = rx * g[w, 3] + ry * g[w, 4] + rz * g[w, 5]
         qx, qy, qz = rx - t * g[w, 3], ry - t * g[w, 4], rz - t * g[w, 5]
-        q = math.sqrt(qx * qx + qy * qy + qz * qz)
+        q = _sqrt(qx * qx + qy * qy + qz * qz)
         if q == 0.0:  # on the axis: every direction is as close; take one normal to it
             ax = 1.0 if abs(g[w, 3]) < 0.9 else 0.0
             qx, qy, qz = _cross(g[w, 3], g[w, 4], g[w, 5], ax, 1.0 - ax, 0.0)
-            q = math.sqrt(qx * qx + qy * qy + qz * qz)
+            q = _sqrt(qx * qx + qy * qy + qz * qz)
         tc = min(max(t, 0.0), g[w, 7])
         s = g[w, 6] / q
         return (g[w, 0] + tc * g[w, 3] + s * qx, g[w, 1] + tc * g[w, 4] + s * qy,
@@ -535,7 +628,7 @@ def _wall_gap(kind, g, w, px, py, pz):
     if kind == PLANE:
         h = (px - g[w, 0]) * g[w, 3] + (py - g[w, 1]) * g[w, 4] + (pz - g[w, 2]) * g[w, 5]
     else:
-        h = math.sqrt((px - cx) ** 2 + (py - cy) ** 2 + (pz - cz) ** 2)
+        h = _sqrt((px - cx) ** 2 + (py - cy) ** 2 + (pz - cz) ** 2)
     return h, cx, cy, cz, face
 
 
@@ -702,7 +795,7 @@ def _move_walls(W, dt, wall_shift):
         for p in range(points):
             for k in range(3):
                 geom[w, 3 * p + k] += dt * wvel[w, k]
-        wall_shift[w] += dt * math.sqrt(wvel[w, 0] ** 2 + wvel[w, 1] ** 2 + wvel[w, 2] ** 2)
+        wall_shift[w] += dt * _sqrt(wvel[w, 0] ** 2 + wvel[w, 1] ** 2 + wvel[w, 2] ** 2)
 
 
 # ---------------------------------------------------------------- clumps
@@ -727,7 +820,7 @@ def _spin(q, inertia, lx, ly, lz):
 @njit(inline="always")
 def _turn(q, wx, wy, wz, t, out):
     """out = exp(w t / 2) q, normalised: q turned by the rotation vector w t."""
-    ang = math.sqrt(wx * wx + wy * wy + wz * wz) * t
+    ang = _sqrt(wx * wx + wy * wy + wz * wz) * t
     if ang == 0.0:
         out[:] = q
         return
@@ -738,7 +831,7 @@ def _turn(q, wx, wy, wz, t, out):
     out[1] = rw * q[1] + rx * q[0] + ry * q[3] - rz * q[2]
     out[2] = rw * q[2] - rx * q[3] + ry * q[0] + rz * q[1]
     out[3] = rw * q[3] + rx * q[2] - ry * q[1] + rz * q[0]
-    norm = math.sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
+    norm = _sqrt(out[0] ** 2 + out[1] ** 2 + out[2] ** 2 + out[3] ** 2)
     for k in range(4):
         out[k] /= norm
 
@@ -936,4 +1029,4 @@ def _lists_stale(moved2, wall_shift, skin):
     moved = 0.0
     for w in range(wall_shift.shape[0]):
         moved = max(moved, wall_shift[w])
-    return math.sqrt(moved2) + moved > 0.5 * skin
+    return _sqrt(moved2) + moved > 0.5 * skin

@@ -28,10 +28,12 @@ PARALLEL_MIN_SPHERES = 2000
 
 def pair_book(n: int, slots_per_sphere: int = 6) -> tuple:
     """An empty pair book for n spheres (``demcal.engine.kernels``): row starts, partners,
-    histories, touching flags; the rebuilds grow it when a bed needs more slots."""
+    histories (with the contact pass's results), touching flags, each slot's sphere; the
+    rebuilds grow it when a bed needs more slots."""
     size = slots_per_sphere * n + 64
     return (np.zeros(n + 1, dtype=np.int64), np.full(size, -1, dtype=np.int32),
-            np.zeros((size, kernels.HIST)), np.zeros(size, dtype=np.bool_))
+            np.zeros((kernels.HIST, size)), np.zeros(size, dtype=np.bool_),
+            np.zeros(size, dtype=np.int32), np.zeros((kernels.LANES, size)))
 
 
 class UnstableSimulationError(DemcalError):
@@ -311,15 +313,15 @@ class Simulation:
 
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        start, _, _, touch = self._pairs[0]
+        start, _, _, touch = self._pairs[0][:4]
         return int(touch[:start[-1]].sum())
 
     def particle_contacts(self) -> Contacts:
         """Particle-particle contacts at the latest step, each once (i < j)."""
-        start, partner, hist, touch = self._pairs[0]
+        start, partner, hist, touch, owner = self._pairs[0][:5]
         slot = np.nonzero(touch[:start[-1]])[0]
-        i = np.searchsorted(start, slot, side="right") - 1
-        return Contacts(i, partner[slot].astype(np.int64), hist[slot, 6:9].copy())
+        return Contacts(owner[slot].astype(np.int64), partner[slot].astype(np.int64),
+                        hist[6:9, slot].T.copy())
 
     def wall_contacts(self) -> Contacts:
         """Particle-wall contacts at the latest step; ``j`` is the wall's index."""
