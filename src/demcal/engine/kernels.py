@@ -634,35 +634,76 @@ def _wall_gap(kind, g, w, px, py, pz):
 
 @njit
 def build_wall_candidates(pos, rad, body, W, skin, cand, near, H, ref_pos, wall_shift, flags):
-    """Per sphere, the wall elements within its radius plus ``skin``: a Verlet list that stays
-    valid while particles and walls together move less than ``skin / 2``; ``near`` lists the
-    spheres with any (-1 ends it), the only ones ``wall_forces`` visits, and the others'
-    wall histories ``H`` are cleared. Records the positions of this build in ``ref_pos``
-    (for the neighbour list too)."""
+    """Per sphere, the wall elements within its radius plus ``skin``, in element order: a
+    Verlet list that stays valid while particles and walls together move less than
+    ``skin / 2``; ``near`` lists the spheres with any (-1 ends it), the only ones
+    ``wall_forces`` visits, and the others' wall histories ``H`` are cleared. Records the
+    positions of this build in ``ref_pos`` (for the neighbour list too).
+
+    Element by element, so each element's bounding sphere is found once and spheres outside
+    it (most, for a mesh) skip the closest-point search."""
     kind, geom = W[0], W[1]
+    n = pos.shape[0]
     cand[:, :] = -1
-    near[:] = -1
+    count = near  # the candidates per sphere first, the list of spheres near walls after
+    count[:] = 0
+    for w in range(kind.shape[0]):
+        lx, ly, lz, hx, hy, hz = _bounding_box(kind[w], geom, w)
+        for i in range(n):
+            if body[i] == REMOVED:
+                continue
+            # the squared distance from the sphere's centre to the element's box, a lower
+            # bound of the distance to the element (0 inside the box, and for a plane)
+            px, py, pz = pos[i, 0], pos[i, 1], pos[i, 2]
+            ex, ey, ez = max(lx - px, px - hx, 0.0), max(ly - py, py - hy, 0.0), max(
+                lz - pz, pz - hz, 0.0)
+            far = rad[i] + skin
+            if ex * ex + ey * ey + ez * ez > (far + 1e-9 * far) ** 2:  # a margin: the exact
+                continue  # test below decides the cases near it
+            h = _wall_gap(kind[w], geom, w, px, py, pz)[0]
+            if h < far:
+                if count[i] < cand.shape[1]:
+                    cand[i, count[i]] = w
+                count[i] += 1
+    for i in range(n):
+        if count[i] > cand.shape[1]:
+            flags[0], flags[1] = WALL_OVERFLOW, i
+            return
     m = 0
-    for i in range(pos.shape[0]):
-        count = 0
+    for i in range(n):
         if body[i] != REMOVED:
-            for w in range(kind.shape[0]):
-                h = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])[0]
-                if h < rad[i] + skin:
-                    if count >= cand.shape[1]:
-                        flags[0], flags[1] = WALL_OVERFLOW, i
-                        return
-                    cand[i, count] = w
-                    count += 1
             for k in range(3):
                 ref_pos[i, k] = pos[i, k]
-        if count > 0:
-            near[m] = i
+        has = count[i] > 0
+        if has:
+            near[m] = i  # m <= i: count[i] is read before
             m += 1
         else:
             H[0][i, :] = -1
             H[2][i, :] = -1
+    near[m:] = -1
     wall_shift[:] = 0.0
+
+
+@njit(inline="always")
+def _bounding_box(kind, g, w):
+    """Lower and upper corners of a box holding wall element w (everything for a plane)."""
+    if kind == PLANE:
+        return -np.inf, -np.inf, -np.inf, np.inf, np.inf, np.inf
+    if kind == PLATE:
+        vx, vy, vz = _cross(g[w, 3], g[w, 4], g[w, 5], g[w, 6], g[w, 7], g[w, 8])
+        ax = abs(g[w, 6]) * g[w, 9] + abs(vx) * g[w, 10]
+        ay = abs(g[w, 7]) * g[w, 9] + abs(vy) * g[w, 10]
+        az = abs(g[w, 8]) * g[w, 9] + abs(vz) * g[w, 10]
+        return g[w, 0] - ax, g[w, 1] - ay, g[w, 2] - az, g[w, 0] + ax, g[w, 1] + ay, g[w, 2] + az
+    if kind == CYLINDER:  # the boxes of its two end circles' spheres
+        r, t = g[w, 6], g[w, 7]
+        x1, y1, z1 = g[w, 0] + t * g[w, 3], g[w, 1] + t * g[w, 4], g[w, 2] + t * g[w, 5]
+        return (min(g[w, 0], x1) - r, min(g[w, 1], y1) - r, min(g[w, 2], z1) - r,
+                max(g[w, 0], x1) + r, max(g[w, 1], y1) + r, max(g[w, 2], z1) + r)
+    return (min(g[w, 0], g[w, 3], g[w, 6]), min(g[w, 1], g[w, 4], g[w, 7]),
+            min(g[w, 2], g[w, 5], g[w, 8]), max(g[w, 0], g[w, 3], g[w, 6]),
+            max(g[w, 1], g[w, 4], g[w, 7]), max(g[w, 2], g[w, 5], g[w, 8]))
 
 
 @njit
@@ -902,6 +943,113 @@ def _gather_clumps(C, body, pos, force, torque, gravity):
 
 # ---------------------------------------------------------------- the step loop
 
+@njit(**NOALIAS)
+def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body, ref_pos,
+          moved, gravity, bounds, dt, lo, hi):
+    """The first half of a step for spheres lo:hi; the (n, 3) arrays come flat (3 n). A free
+    sphere gets half a kick with the last forces, drifts, gets its velocity estimate
+    (``vel_est``, ``omg_est``) and its force restarts from gravity, and leaving ``bounds``
+    removes it; the others' forces restart from zero (clump members get theirs from the
+    clump). ``moved[i]``: a free sphere's squared distance from ``ref_pos``, else 0.
+
+    Written as selects over all spheres (no early exit), so LLVM vectorises it."""
+    half = 0.5 * dt
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        i = first + np.uint64(k)
+        a = np.uint64(3) * i
+        free = body[i] == FREE
+        inv_m = 1.0 / mass[i]
+        inv_i = inv_inertia[i]
+        out = False
+        d2 = 0.0
+        for c in range(3):
+            ac = a + np.uint64(c)  # unsigned + signed would be a float in numba
+            v = vel[ac] + half * force[ac] * inv_m
+            w = omg[ac] + half * torque[ac] * inv_i
+            x = pos[ac] + dt * v
+            vel[ac] = v if free else vel[ac]
+            omg[ac] = w if free else omg[ac]
+            pos[ac] = x if free else pos[ac]
+            vel_est[ac] = v + half * force[ac] * inv_m if free else vel_est[ac]
+            omg_est[ac] = w + half * torque[ac] * inv_i if free else omg_est[ac]
+            force[ac] = mass[i] * gravity[c] if free else 0.0
+            torque[ac] = 0.0
+            out = out | (x < bounds[0, c]) | (x > bounds[1, c])
+            d2 += (pos[ac] - ref_pos[ac]) ** 2
+        gone = free & out
+        body[i] = REMOVED if gone else body[i]
+        for c in range(3):
+            ac = a + np.uint64(c)
+            vel[ac] = 0.0 if gone else vel[ac]
+            omg[ac] = 0.0 if gone else omg[ac]
+            force[ac] = 0.0 if gone else force[ac]
+        moved[i] = d2 if free else 0.0
+
+
+@njit(**NOALIAS)
+def kick(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt, lo, hi):
+    """The second half kick of free spheres lo:hi (the (n, 3) arrays flat); returns how many
+    spheres not removed have a non-finite position or velocity or a speed above
+    ``max_speed`` (``bad_sphere`` names one). Selects only: vectorised."""
+    half = 0.5 * dt
+    bad = 0
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        i = first + np.uint64(k)
+        a = np.uint64(3) * i
+        free = body[i] == FREE
+        inv_m = 1.0 / mass[i]
+        inv_i = inv_inertia[i]
+        v2 = 0.0
+        for c in range(3):
+            ac = a + np.uint64(c)
+            v = vel[ac] + half * force[ac] * inv_m if free else vel[ac]
+            vel[ac] = v
+            omg[ac] = omg[ac] + half * torque[ac] * inv_i if free else omg[ac]
+            v2 += v * v
+        x = pos[a] + pos[a + np.uint64(1)] + pos[a + np.uint64(2)]
+        # x - x == 0 exactly when x is finite (inf - inf and nan - nan are nan)
+        ok = (v2 - v2 == 0.0) & (x - x == 0.0) & (v2 <= max_speed * max_speed)
+        bad += 1 if body[i] != REMOVED and not ok else 0
+    return bad
+
+
+@njit
+def bad_sphere(vel, pos, body, max_speed, flags):
+    """Flag the last sphere that is not finite or too fast, as the step loop reports it."""
+    for i in range(pos.shape[0]):
+        if body[i] == REMOVED:
+            continue
+        v2 = vel[i, 0] * vel[i, 0] + vel[i, 1] * vel[i, 1] + vel[i, 2] * vel[i, 2]
+        if not math.isfinite(v2) or not math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2]):
+            flags[0], flags[1] = NOT_FINITE, i
+        elif v2 > max_speed * max_speed:
+            flags[0], flags[1] = TOO_FAST, i
+
+
+@njit(parallel=True)
+def drift_parallel(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
+                   ref_pos, moved, gravity, bounds, dt):
+    """``drift`` of all spheres in ``FORCE_CHUNKS`` chunks on parallel threads."""
+    n = mass.shape[0]
+    for c in numba.prange(FORCE_CHUNKS):
+        drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
+              ref_pos, moved, gravity, bounds, dt, c * n // FORCE_CHUNKS,
+              (c + 1) * n // FORCE_CHUNKS)
+
+
+@njit(parallel=True)
+def kick_parallel(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt):
+    """``kick`` of all spheres in ``FORCE_CHUNKS`` chunks on parallel threads."""
+    n = mass.shape[0]
+    bad = 0
+    for c in numba.prange(FORCE_CHUNKS):
+        bad += kick(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt,
+                    c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
+    return bad
+
+
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pairs, force,
               torque, est, bounds, max_speed, max_overlap, flags, parallel):
@@ -936,35 +1084,21 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     has_clumps = C[0].shape[0] > 0
     qtmp = np.zeros(4)
     half = 0.5 * dt
+    # flat views of the (n, 3) arrays, for the vectorised drift and kick
+    pos_f, vel_f, omg_f = pos.reshape(-1), vel.reshape(-1), omg.reshape(-1)
+    vel_est_f, omg_est_f = vel_est.reshape(-1), omg_est.reshape(-1)
+    force_f, torque_f, ref_f = force.reshape(-1), torque.reshape(-1), ref_pos.reshape(-1)
+    moved = np.zeros(n)
     for s in range(n_steps):
-        # free spheres: half kick, drift, leave the bounds?, velocity estimate; all: forces
-        # start from gravity (free) or zero (clump members, which get theirs from the clump)
+        if parallel:
+            drift_parallel(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
+                           inv_inertia, body, ref_f, moved, gravity, bounds, dt)
+        else:
+            drift(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
+                  inv_inertia, body, ref_f, moved, gravity, bounds, dt, 0, n)
         moved2 = 0.0
         for i in range(n):
-            if body[i] == FREE:
-                inv_m = 1.0 / mass[i]
-                for k in range(3):
-                    vel[i, k] += half * force[i, k] * inv_m
-                    omg[i, k] += half * torque[i, k] * inv_inertia[i]
-                    pos[i, k] += dt * vel[i, k]
-                    vel_est[i, k] = vel[i, k] + half * force[i, k] * inv_m
-                    omg_est[i, k] = omg[i, k] + half * torque[i, k] * inv_inertia[i]
-                    force[i, k] = mass[i] * gravity[k]
-                    torque[i, k] = 0.0
-                for k in range(3):
-                    if pos[i, k] < bounds[0, k] or pos[i, k] > bounds[1, k]:
-                        body[i] = REMOVED
-                        vel[i, :] = 0.0
-                        omg[i, :] = 0.0
-                        force[i, :] = 0.0
-                        break
-                moved2 = max(moved2, (pos[i, 0] - ref_pos[i, 0]) ** 2
-                             + (pos[i, 1] - ref_pos[i, 1]) ** 2
-                             + (pos[i, 2] - ref_pos[i, 2]) ** 2)
-            else:
-                for k in range(3):
-                    force[i, k] = 0.0
-                    torque[i, k] = 0.0
+            moved2 = max(moved2, moved[i])
         if has_clumps:
             _drift_clumps(C, dt, half, qtmp)
             _place_members(C, body, pos, vel_est, omg_est, half, True)
@@ -1000,21 +1134,14 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
                     cvel[c, k] += half * cforce[c, k] / cmass[c]
                     cmom[c, k] += half * ctorque[c, k]
             _place_members(C, body, pos, vel, omg, half, False)
-        for i in range(n):
-            if body[i] == REMOVED:
-                continue
-            free = body[i] == FREE
-            inv_m = 1.0 / mass[i]
-            v2 = 0.0
-            for k in range(3):
-                if free:
-                    vel[i, k] += half * force[i, k] * inv_m
-                    omg[i, k] += half * torque[i, k] * inv_inertia[i]
-                v2 += vel[i, k] * vel[i, k]
-            if not math.isfinite(v2) or not math.isfinite(pos[i, 0] + pos[i, 1] + pos[i, 2]):
-                flags[0], flags[1] = NOT_FINITE, i
-            elif v2 > max_speed * max_speed:
-                flags[0], flags[1] = TOO_FAST, i
+        if parallel:
+            bad = kick_parallel(vel_f, omg_f, force_f, torque_f, pos_f, mass, inv_inertia, body,
+                                max_speed, dt)
+        else:
+            bad = kick(vel_f, omg_f, force_f, torque_f, pos_f, mass, inv_inertia, body,
+                       max_speed, dt, 0, n)
+        if bad > 0:
+            bad_sphere(vel, pos, body, max_speed, flags)
         if flags[0] != OK:
             flags[2] = step0 + s
             return s, P, Q
