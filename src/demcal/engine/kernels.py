@@ -706,23 +706,25 @@ def _bounding_box(kind, g, w):
             max(g[w, 1], g[w, 4], g[w, 7]), max(g[w, 2], g[w, 5], g[w, 8]))
 
 
-@njit
-def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, max_overlap,
-                flags):
-    """Add the forces of the wall elements in the candidate lists of the spheres ``near``.
+@njit(inline="always")
+def _wall_chunk(S, T, W, H, dt, cand, near, lo, hi, scratch, force, torque, wall_load,
+                max_overlap, error):
+    """Add the forces of the wall elements in the candidate lists of the spheres
+    ``near[lo:hi]``; ``wall_load[group]`` receives their force on each wall (zeroed first),
+    ``error`` the first error (code, sphere).
 
     A mesh is one ``group``: a sphere touching a face of it ignores its edge and vertex
     contacts there (they are the same contact seen from the neighbouring triangle), and
-    coincident edge contacts count once. ``wall_load[group]`` receives the force on the wall.
+    coincident edge contacts count once.
     """
     pos, vel, omg, rad, mass, mtype, _body = S
     e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
     kind, geom, wvel, wtype, group = W
     old_partner, old_hist, new_partner, new_hist = H
-    for sphere in range(near.shape[0]):
+    wall_load[:, :] = 0.0
+    error[0] = OK
+    for sphere in range(lo, hi):
         i = near[sphere]
-        if i < 0:
-            break
         for k in range(new_partner.shape[1]):  # clear the row (filled from the front)
             if new_partner[i, k] < 0:
                 break
@@ -749,12 +751,12 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             if scratch[a, 5] == 0.0 and _shadowed(scratch, a, m, group):
                 continue
             if count >= new_partner.shape[1]:
-                flags[0], flags[1] = WALL_HISTORY_OVERFLOW, i
+                error[0], error[1] = WALL_HISTORY_OVERFLOW, i
                 return
             h = scratch[a, 4]
             delta = rad[i] - h
             if delta > max_overlap * rad[i]:
-                flags[0], flags[1] = DEEP_OVERLAP, i
+                error[0], error[1] = DEEP_OVERLAP, i
                 return
             nx, ny, nz = scratch[a, 6], scratch[a, 7], scratch[a, 8]
             r_ci = rad[i] - delta
@@ -792,6 +794,62 @@ def wall_forces(S, T, W, H, dt, cand, near, scratch, force, torque, wall_load, m
             for k in range(3):
                 force[i, k] += out[k]
                 wall_load[gr, k] -= out[k]
+
+
+@njit
+def wall_forces(S, T, W, H, dt, cand, near, WB, force, torque, max_overlap, flags):
+    """Add the forces of the wall elements on the spheres ``near`` (``_wall_chunk``), cut
+    into ``FORCE_CHUNKS`` fixed chunks of that list (run in parallel by
+    ``wall_forces_parallel``), each with its part ``WB = (scratch, parts, errors, load)``:
+    their loads are summed into ``load`` (the force on each wall) in chunk order, and the
+    first chunk's error is raised. The same bits on any thread count."""
+    scratch, parts, errors, _load = WB
+    m = _near_count(near)
+    for c in range(FORCE_CHUNKS):
+        _wall_chunk(S, T, W, H, dt, cand, near, c * m // FORCE_CHUNKS,
+                    (c + 1) * m // FORCE_CHUNKS, scratch[c], force, torque, parts[c],
+                    max_overlap, errors[c])
+    _merge_wall_chunks(WB, flags)
+
+
+@njit(parallel=True)
+def wall_forces_parallel(S, T, W, H, dt, cand, near, WB, force, torque, max_overlap, flags):
+    """``wall_forces`` with the chunks on parallel threads (a sphere's forces are written
+    by its chunk only)."""
+    scratch, parts, errors, _load = WB
+    m = _near_count(near)
+    for c in numba.prange(FORCE_CHUNKS):
+        _wall_chunk(S, T, W, H, dt, cand, near, c * m // FORCE_CHUNKS,
+                    (c + 1) * m // FORCE_CHUNKS, scratch[c], force, torque, parts[c],
+                    max_overlap, errors[c])
+    _merge_wall_chunks(WB, flags)
+
+
+@njit(inline="always")
+def _near_count(near):
+    """How many spheres the list ``near`` holds (its entries are >= 0 up to the first -1)."""
+    lo, hi = 0, near.shape[0]
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if near[mid] >= 0:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(inline="always")
+def _merge_wall_chunks(WB, flags):
+    _scratch, parts, errors, load = WB
+    load[:, :] = 0.0
+    for c in range(FORCE_CHUNKS):
+        for g in range(load.shape[0]):
+            for k in range(3):
+                load[g, k] += parts[c, g, k]
+    for c in range(FORCE_CHUNKS):
+        if errors[c, 0] != OK:
+            flags[0], flags[1] = errors[c, 0], errors[c, 1]
+            return
 
 
 @njit(inline="always")
@@ -1065,8 +1123,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     the pair book (neighbour list with each pair's history), the spare book the next
     rebuild writes, and the chunk buffers of ``particle_forces``. The wall history
     alternates between ``wall_hist``'s two buffers (swapped by the caller when the step
-    count is odd). ``WL = (hist, cand, scratch, ref, shift, skin, load, impulse, near)``:
-    wall history and candidate lists; the positions, wall travel and skin that decide when the
+    count is odd). ``WL = (hist, cand, parts, ref, shift, skin, load, impulse, near)``:
+    wall history and candidate lists, the wall chunks' scratch, loads and errors (see
+    ``wall_forces``); the positions, wall travel and skin that decide when the
     neighbour and wall lists are rebuilt; the force on each wall group at the last step
     (``load``), its sum times dt (``impulse``) and the spheres near walls.
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
@@ -1074,7 +1133,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     overlap above ``max_overlap`` times the particle radius.
     """
     pos, vel, omg, rad, mass, mtype, body = S
-    wall_hist, wall_cand, wall_scratch, ref_pos, shift, skin, load, impulse, near = WL
+    wall_hist, wall_cand, wall_parts, ref_pos, shift, skin, load, impulse, near = WL
+    WB = (*wall_parts, load)
     P, Q, B = pairs
     vel_est, omg_est = est
     S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
@@ -1120,9 +1180,13 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             else:
                 particle_forces(S_est, T, P, dt, force, torque, max_overlap, flags, B)
         if n_walls > 0 and flags[0] == OK:
-            load[:, :] = 0.0
-            wall_forces(S_est, T, W, WH_swap if odd else wall_hist, dt, wall_cand, near,
-                        wall_scratch, force, torque, load, max_overlap, flags)
+            WH = WH_swap if odd else wall_hist
+            if parallel:
+                wall_forces_parallel(S_est, T, W, WH, dt, wall_cand, near, WB, force, torque,
+                                     max_overlap, flags)
+            else:
+                wall_forces(S_est, T, W, WH, dt, wall_cand, near, WB, force, torque,
+                            max_overlap, flags)
             for g in range(load.shape[0]):
                 for k in range(3):
                     impulse[g, k] += dt * load[g, k]

@@ -180,7 +180,10 @@ class Simulation:
             (np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST)),
              np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST))),
             np.full((n, max_candidates), -1, np.int64),  # candidate elements
-            np.zeros((max_candidates, 9)),  # per-particle scratch
+            # the wall chunks' per-particle scratch, loads and errors (kernels.wall_forces)
+            (np.zeros((kernels.FORCE_CHUNKS, max_candidates, 9)),
+             np.zeros((kernels.FORCE_CHUNKS, g, 3)),
+             np.zeros((kernels.FORCE_CHUNKS, 2), np.int64)),
             # when to rebuild the neighbour and wall lists (shared by both):
             np.full((n, 3), np.inf),  # positions at the last build (inf: stale at once)
             np.zeros(kind.size),  # wall travel since that build
@@ -346,7 +349,8 @@ class Simulation:
     def memory_bytes(self) -> int:
         """Bytes held in the arrays of the state, histories, walls and neighbour grid."""
         arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(),
-                  *self._wall_book[0], *self._wall_book[1:], *self._walls, *self._grid,
+                  *self._wall_book[0], *self._wall_book[2], *self._wall_book[1:], *self._walls,
+                  *self._grid,
                   *self._pairs[0], *self._pairs[1], *self._pairs[2],
                   self._force, self._torque, *self._est]
         return int(sum(a.nbytes for a in arrays if isinstance(a, np.ndarray)))
