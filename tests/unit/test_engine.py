@@ -25,7 +25,6 @@ def _forces(sim, brute):
     s, t = sim.state, sim.tables
     n = s.n
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
-    buffers = tuple(np.zeros_like(a) for a in sim._pairs[2])
     flags = np.zeros(3, np.int64)
     spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass, s.material_type,
                s.body)
@@ -36,7 +35,9 @@ def _forces(sim, brute):
         grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
     book = kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid,
                                     pair_book(n), pair_book(n, 1))
-    kernels.particle_forces(spheres, pair, book, sim.dt, force, torque, 0.5, flags, buffers)
+    buffers = tuple(np.zeros_like(a) for a in sim._pairs[2])
+    kernels.particle_forces(spheres, pair, book, kernels.contact_scratch(n, book[1].size),
+                            sim.dt, force, torque, 0.5, flags, buffers)
     assert flags[0] == kernels.OK
     start, partners, _, touch = book[:4]
     rows = np.repeat(np.arange(n), np.diff(start))
@@ -160,7 +161,7 @@ def test_a_full_pair_book_grows_without_changing_a_bit():
         sim = Simulation(model(mu_s=0.4, mu_r=0.05, rolling="epsd"), random_cluster(), [],
                          gravity=(0, 0, -9.81))
         if tight:
-            sim._pairs = (pair_book(sim.state.n, 0), pair_book(sim.state.n, 0), sim._pairs[2])
+            sim._pairs = (pair_book(sim.state.n, 0), pair_book(sim.state.n, 0), *sim._pairs[2:])
         sim.run(400)
         runs.append((sim.state.position.copy(), sim.state.angular_velocity.copy(),
                      sim._pairs[0][1].size))

@@ -35,11 +35,11 @@ from demcal.engine.jit import NOALIAS, njit
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HIST = 9  # numbers kept per contact
-# Rows of the pair book's ``lanes``, the per-slot results of its contact pass besides the
-# history: the torque terms r_ci n x f_t (3) and the rolling torque (3) on i, the whole
-# torque on j (3), and whether the overlap is too deep (1).
-ARM_I, ROLL_I, TORQUE_J, TOO_DEEP = 0, 3, 6, 9
-LANES = 10
+# Rows of a contact's results in the contact scratch: its new history (the HIST rows), the
+# torque terms r_ci n x f_t (3) and the rolling torque (3) on i, the whole torque on j (3),
+# and whether the overlap is too deep (1).
+ARM_I, ROLL_I, TORQUE_J, TOO_DEEP = HIST, HIST + 3, HIST + 6, HIST + 9
+OUT = HIST + 10
 # Fixed chunks of the parallel pair loop: the results are the same bits on any thread count.
 FORCE_CHUNKS = 4
 
@@ -263,7 +263,7 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
     build_cells(pos, body, grid[0] + skin, grid[1], grid[2], grid[3])
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
-    start, nbr, hist, touch, owner, lanes = Q
+    start, nbr, hist, touch, owner = Q
     n = pos.shape[0]
     k = 0
     for i in range(n):
@@ -283,15 +283,15 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
                         if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
                                 and (body[i] < 0 or body[i] != body[j])):
                             if k == nbr.shape[0]:
-                                nbr, hist, touch, owner, lanes = _grown(
-                                    nbr, hist, touch, owner, k, n)
+                                nbr, hist, touch, owner = _grown(nbr, hist, touch, owner,
+                                                                 k, n)
                             nbr[k] = j
                             owner[k] = i
                             touch[k] = _carried(P, i, j, hist, k)
                             k += 1
                         j = cell_next[j]
     start[n] = k
-    return start, nbr, hist, touch, owner, lanes
+    return start, nbr, hist, touch, owner
 
 
 @njit(inline="always")
@@ -321,43 +321,86 @@ def _grown(nbr, hist, touch, owner, k, n):
     new_hist[:, :k] = hist[:, :k]
     new_touch[:k] = touch[:k]
     new_owner[:k] = owner[:k]
-    return new_nbr, new_hist, new_touch, new_owner, np.empty((LANES, size))
+    return new_nbr, new_hist, new_touch, new_owner
 
 
-@njit(forceinline=True)
-def _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi, law):
-    """The contact of every slot q in lo:hi of the pair book: whether the pair is in reach
-    this step (``touch``), its new history and force on i (``hist``) and its torque terms
-    (``lanes``), for ``add_contacts`` to add up; ``hist`` and ``lanes`` are tuples of their
-    rows, the rolling ``law`` a constant (see ``pair_contacts``).
+@njit(inline="always")
+def _pair_geometry(pos, vel, rad, i, j, dt):
+    """Pair (i, j) now: the unit normal from i to j, the overlap, sphere i's velocity
+    relative to j, the radii and whether the pair is in reach this step: a bound of the
+    normal speed first (far pairs need not be), then whether the overlap, moving at the
+    normal speed, is > 0 within dt/2."""
+    ri, rj = rad[i], rad[j]
+    dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+    ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
+    rsum = ri + rj
+    dist2 = dx * dx + dy * dy + dz * dz
+    reach = rsum + 0.5 * dt * (abs(ux) + abs(uy) + abs(uz))
+    dist = _sqrt(dist2)
+    inv = 1.0 / dist
+    nx, ny, nz = dx * inv, dy * inv, dz * inv
+    delta = rsum - dist
+    vn = ux * nx + uy * ny + uz * nz
+    hit = (not dist2 >= reach * reach) & (not delta + 0.5 * abs(vn) * dt <= 0.0)
+    return nx, ny, nz, delta, ux, uy, uz, ri, rj, rsum, hit
 
-    Every slot is computed, touching or not, and nothing is written but the slot's own
-    entries (its history only means something while it touches): the loop has no branch
-    LLVM cannot turn into a select and no two iterations write the same place, so it is
-    vectorised, four slots at a time. The arithmetic is that of ``contact`` on each slot
-    alone: the results are the same bits as one contact at a time."""
-    pos, vel, omg, rad, mass, mtype, _body = S
-    e_star, g_star, beta, mu_s, mu_r, _rolling, eta_r = T
-    # q unsigned: numba then adds no test for negative (from the end) indices, which would
-    # keep LLVM from seeing that the slots' rows are read and written in a stride-1 run
+
+@njit(**NOALIAS)
+def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
+    """``reach[q]``: whether the pair in slot q (lo <= q < hi) of the pair book is in reach
+    this step. Vectorised (q unsigned: numba then adds no test for negative indices, which
+    would hide from LLVM that the slots are visited in a stride-1 run)."""
     first = np.uint64(lo)
     for k in range(hi - lo):
         q = first + np.uint64(k)
-        i, j = owner[q], nbr[q]
-        ri, rj = rad[i], rad[j]
-        dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-        ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
-        rsum = ri + rj
-        dist2 = dx * dx + dy * dy + dz * dz
-        # a bound of the normal speed first: far pairs need not be in reach
-        reach = rsum + 0.5 * dt * (abs(ux) + abs(uy) + abs(uz))
-        dist = _sqrt(dist2)
-        inv = 1.0 / dist
-        nx, ny, nz = dx * inv, dy * inv, dz * inv
-        delta = rsum - dist
-        # in reach this step: the overlap, moving at the normal speed, is > 0 within dt/2
-        vn = ux * nx + uy * ny + uz * nz
-        hit = (not dist2 >= reach * reach) & (not delta + 0.5 * abs(vn) * dt <= 0.0)
+        reach[q] = _pair_geometry(pos, vel, rad, owner[q], nbr[q], dt)[10]
+
+
+@njit(inline="always")
+def _pair_hits(P, X, lo, hi, law):
+    """List the slots lo:hi in reach from ``ends[:, lo]`` on (hits are fewer than slots), each
+    with its spheres (``ends``), whether it touched at the last step (``was``) and its
+    history (``out`` rows 0:9; the rolling spring, rows 3:6, for epsd only, the one law
+    that has it): the contact pass then reads them in a stride-1 run;
+    ``touch`` becomes ``reach``. Returns the end of the list. Branch-free: every slot is
+    written at the list's end, which moves on past those in reach."""
+    _start, nbr, hist, touch, owner = P
+    reach, was, ends, out = X
+    m = lo
+    for q in range(lo, hi):
+        ends[0, m], ends[1, m] = owner[q], nbr[q]
+        was[m] = touch[q]
+        for k in range(3):
+            out[k, m] = hist[k, q]
+            out[6 + k, m] = hist[6 + k, q]
+        if law == ROLL_EPSD:
+            for k in range(3, 6):
+                out[k, m] = hist[k, q]
+        h = reach[q]
+        touch[q] = h
+        m += 1 if h else 0
+    return m
+
+
+@njit(forceinline=True)
+def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
+    """The contact of each pair in reach listed at k (lo <= k < hi) by ``_pair_hits``
+    (spheres ``ei[k]``, ``ej[k]``, its last history in ``out`` rows 0:9): its new history
+    and force on i (``out`` rows 0:9) and its torque terms (rows ``ARM_I`` ..
+    ``TOO_DEEP``), written at k for ``add_contacts``; ``out`` is a tuple of its rows, the
+    rolling ``law`` a constant (see ``pair_contacts``).
+
+    No branch LLVM cannot turn into a select, and no two iterations write the same place:
+    vectorised, four contacts at a time. The arithmetic is that of ``contact`` on each
+    contact alone: the results are the same bits as one contact at a time."""
+    pos, vel, omg, rad, mass, mtype, _body = S
+    e_star, g_star, beta, mu_s, mu_r, _rolling, eta_r = T
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        a = first + np.uint64(k)
+        i, j = ei[a], ej[a]
+        nx, ny, nz, delta, ux, uy, uz, ri, rj, rsum, _hit = _pair_geometry(pos, vel, rad, i,
+                                                                           j, dt)
         r_ci = ri - 0.5 * delta
         r_cj = rj - 0.5 * delta
         # velocity of i relative to j at the contact point
@@ -370,85 +413,96 @@ def _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi
         vz = uz + r_ci * a2 + r_cj * b2
         # its history, if it touched at the last step (selected, not multiplied: the rows
         # of a slot out of touch hold anything)
-        was = touch[q]
-        x0 = hist[0][q] if was else 0.0
-        x1 = hist[1][q] if was else 0.0
-        x2 = hist[2][q] if was else 0.0
-        m0 = hist[3][q] if was else 0.0
-        m1 = hist[4][q] if was else 0.0
-        m2 = hist[5][q] if was else 0.0
-        fn_prev = -(hist[6][q] * nx + hist[7][q] * ny + hist[8][q] * nz) if was else 0.0
+        w = was[a]
+        x0 = out[0][a] if w else 0.0
+        x1 = out[1][a] if w else 0.0
+        x2 = out[2][a] if w else 0.0
+        m0 = m1 = m2 = 0.0
+        if law == ROLL_EPSD and w:
+            m0, m1, m2 = out[3][a], out[4][a], out[5][a]
+        fn_prev = -(out[6][a] * nx + out[7][a] * ny + out[8][a] * nz) if w else 0.0
         ti, tj = mtype[i], mtype[j]
         mi, mj = mass[i], mass[j]
         # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
         ai, aj = mi * ri ** 2, mj * rj ** 2
-        out = contact(
+        f = contact(
             delta, nx, ny, nz, vx, vy, vz, oxi, oyi, ozi, oxj, oyj, ozj,
             r_ci, r_cj, ri * rj / rsum, mi * mj / (mi + mj),
             1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
             beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], law, eta_r, dt,
             x0, x1, x2, m0, m1, m2, fn_prev)
-        touch[q] = hit
-        # written out, not as loops over k: a tuple indexed by a loop variable is a loop LLVM
-        # does not unroll, and only innermost loops are vectorised
-        hist[0][q], hist[1][q], hist[2][q] = out[9], out[10], out[11]
-        hist[3][q], hist[4][q], hist[5][q] = out[12], out[13], out[14]
-        hist[6][q], hist[7][q], hist[8][q] = out[0], out[1], out[2]
-        c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
-        lanes[ARM_I][q], lanes[ARM_I + 1][q], lanes[ARM_I + 2][q] = r_ci * c0, r_ci * c1, r_ci * c2
-        lanes[ROLL_I][q], lanes[ROLL_I + 1][q], lanes[ROLL_I + 2][q] = out[3], out[4], out[5]
-        lanes[TORQUE_J][q] = r_cj * c0 + out[6]
-        lanes[TORQUE_J + 1][q] = r_cj * c1 + out[7]
-        lanes[TORQUE_J + 2][q] = r_cj * c2 + out[8]
-        lanes[TOO_DEEP][q] = 1.0 if delta > max_overlap * min(ri, rj) else 0.0
+        # written out, not as loops over the rows: a tuple indexed by a loop variable is a
+        # loop LLVM does not unroll, and only innermost loops are vectorised
+        out[0][a], out[1][a], out[2][a] = f[9], f[10], f[11]
+        if law == ROLL_EPSD:
+            out[3][a], out[4][a], out[5][a] = f[12], f[13], f[14]
+        out[6][a], out[7][a], out[8][a] = f[0], f[1], f[2]
+        c0, c1, c2 = _cross(nx, ny, nz, f[15], f[16], f[17])
+        out[ARM_I][a], out[ARM_I + 1][a], out[ARM_I + 2][a] = r_ci * c0, r_ci * c1, r_ci * c2
+        out[ROLL_I][a], out[ROLL_I + 1][a], out[ROLL_I + 2][a] = f[3], f[4], f[5]
+        out[TORQUE_J][a] = r_cj * c0 + f[6]
+        out[TORQUE_J + 1][a] = r_cj * c1 + f[7]
+        out[TORQUE_J + 2][a] = r_cj * c2 + f[8]
+        out[TOO_DEEP][a] = 1.0 if delta > max_overlap * min(ri, rj) else 0.0
 
 
 # One compiled contact pass per rolling law, the law a constant in it: with all three laws
-# in one loop (selected per slot), LLVM's cost model finds vectorising not worth it. Their
-# arguments never share memory (``noalias``: the rows are disjoint views).
+# in one loop (selected per contact), LLVM's cost model finds vectorising not worth it.
+# Their arguments never share memory (``noalias``: the rows are disjoint views).
 @njit(**NOALIAS)
-def _pair_contacts_standard(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi):
-    _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi,
-                   ROLL_STANDARD)
-
-
-@njit(**NOALIAS)
-def _pair_contacts_cdt(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi):
-    _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi, ROLL_CDT)
+def _pair_contacts_standard(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
+    _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, ROLL_STANDARD)
 
 
 @njit(**NOALIAS)
-def _pair_contacts_epsd(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi):
-    _pair_contacts(S, T, nbr, owner, touch, hist, lanes, dt, max_overlap, lo, hi, ROLL_EPSD)
+def _pair_contacts_cdt(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
+    _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, ROLL_CDT)
+
+
+@njit(**NOALIAS)
+def _pair_contacts_epsd(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
+    _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, ROLL_EPSD)
 
 
 @njit(inline="always")
-def pair_contacts(S, T, P, dt, max_overlap, lo, hi):
-    """``_pair_contacts`` on slots lo:hi of the pair book ``P`` with the pair table's law,
-    ``hist`` and ``lanes`` handed over as their rows: LLVM must otherwise check at run time
-    that the rows of one array do not overlap, and gives up (too many checks)."""
-    _start, nbr, hist, touch, owner, lanes = P
-    h = (hist[0], hist[1], hist[2], hist[3], hist[4], hist[5], hist[6], hist[7], hist[8])
-    r = (lanes[0], lanes[1], lanes[2], lanes[3], lanes[4], lanes[5], lanes[6], lanes[7],
-         lanes[8], lanes[9])
+def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap):
+    """The contacts of chunk c of the spheres: the slots in reach (``pair_reach``), listed
+    (``_pair_hits``), and their contacts (``_pair_contacts`` with the pair table's law) in
+    the contact scratch ``X = (reach, was, ends, out)``. ``ends`` and
+    ``out`` go as their rows: LLVM must otherwise check at run time that the rows of one
+    array do not overlap, and gives up (too many checks)."""
+    pos, vel, _omg, rad = S[0], S[1], S[2], S[3]
+    start, nbr, _hist, _touch, owner = P
+    reach, was, ends, out = X
+    n = start.shape[0] - 1
+    a, b = c * n // chunks, (c + 1) * n // chunks
+    pair_reach(pos, vel, rad, nbr, owner, reach, dt, start[a], start[b])
+    end = _pair_hits(P, X, start[a], start[b], T[5])
+    o = (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9],
+         out[10], out[11], out[12], out[13], out[14], out[15], out[16], out[17], out[18])
+    ei, ej = ends[0], ends[1]
     rolling = T[5]
     if rolling == ROLL_STANDARD:
-        _pair_contacts_standard(S, T, nbr, owner, touch, h, r, dt, max_overlap, lo, hi)
+        _pair_contacts_standard(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
     elif rolling == ROLL_CDT:
-        _pair_contacts_cdt(S, T, nbr, owner, touch, h, r, dt, max_overlap, lo, hi)
+        _pair_contacts_cdt(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
     else:
-        _pair_contacts_epsd(S, T, nbr, owner, touch, h, r, dt, max_overlap, lo, hi)
+        _pair_contacts_epsd(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
 
 
 @njit(inline="always")
-def add_contacts(c, chunks, P, flags, fo, to, top):
-    """Add the touching slots of chunk c of the spheres (computed by ``pair_contacts``)
-    into ``fo`` (force) and ``to`` (torque): each sphere i's own, and its partners j > i
-    the opposite; ``top[c]`` receives the highest sphere index written. Sphere by sphere
-    in index order, as one contact at a time would."""
-    start, nbr, hist, touch, _owner, lanes = P
+def add_contacts(c, chunks, P, X, law, flags, fo, to, top):
+    """Store the new histories of chunk c's contacts in the pair book and add their forces
+    into ``fo`` and torques into ``to``: each sphere i's own, and its partners j > i the
+    opposite; ``top[c]`` receives the highest sphere index written. Sphere by sphere in
+    index order, as one contact at a time would; the chunk's contacts are listed from its
+    first slot on, in slot order."""
+    start, nbr, hist, touch, _owner = P
+    out = X[3]
+    epsd = law == ROLL_EPSD
     n = start.shape[0] - 1
     high = c * n // chunks
+    a = start[c * n // chunks]  # the next contact in the list
     for i in range(c * n // chunks, (c + 1) * n // chunks):
         if start[i] == start[i + 1]:
             continue
@@ -458,21 +512,28 @@ def add_contacts(c, chunks, P, flags, fo, to, top):
         for q in range(start[i], start[i + 1]):
             if not touch[q]:
                 continue
-            if lanes[TOO_DEEP, q] != 0.0:
+            if out[TOO_DEEP, a] != 0.0:
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 break
             j = nbr[q]
-            f0, f1, f2 = f0 + hist[6, q], f1 + hist[7, q], f2 + hist[8, q]
-            t0 = t0 + lanes[ARM_I, q] + lanes[ROLL_I, q]
-            t1 = t1 + lanes[ARM_I + 1, q] + lanes[ROLL_I + 1, q]
-            t2 = t2 + lanes[ARM_I + 2, q] + lanes[ROLL_I + 2, q]
-            fo[j, 0] -= hist[6, q]
-            fo[j, 1] -= hist[7, q]
-            fo[j, 2] -= hist[8, q]
-            to[j, 0] += lanes[TORQUE_J, q]
-            to[j, 1] += lanes[TORQUE_J + 1, q]
-            to[j, 2] += lanes[TORQUE_J + 2, q]
+            for k in range(3):
+                hist[k, q] = out[k, a]
+                hist[6 + k, q] = out[6 + k, a]
+            if epsd:
+                for k in range(3, 6):
+                    hist[k, q] = out[k, a]
+            f0, f1, f2 = f0 + out[6, a], f1 + out[7, a], f2 + out[8, a]
+            t0 = t0 + out[ARM_I, a] + out[ROLL_I, a]
+            t1 = t1 + out[ARM_I + 1, a] + out[ROLL_I + 1, a]
+            t2 = t2 + out[ARM_I + 2, a] + out[ROLL_I + 2, a]
+            fo[j, 0] -= out[6, a]
+            fo[j, 1] -= out[7, a]
+            fo[j, 2] -= out[8, a]
+            to[j, 0] += out[TORQUE_J, a]
+            to[j, 1] += out[TORQUE_J + 1, a]
+            to[j, 2] += out[TORQUE_J + 2, a]
             high = max(high, j)
+            a += 1
         fo[i, 0] += f0
         fo[i, 1] += f1
         fo[i, 2] += f2
@@ -483,42 +544,48 @@ def add_contacts(c, chunks, P, flags, fo, to, top):
 
 
 @njit
-def particle_forces(S, T, P, dt, force, torque, max_overlap, flags, B):
+def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B):
     """Add particle-particle contact forces and torques, updating the pair book ``P``.
 
-    First every slot's contact (``pair_contacts``), then their sums: the spheres are cut
-    into ``FORCE_CHUNKS`` fixed chunks (run in parallel by ``particle_forces_parallel``):
-    chunk 0 adds into ``force`` and ``torque``, chunk c > 0 into its own buffers
-    ``B = (bf, bt, top)`` (c - 1; zero on entry, left zero), added in chunk order over the
-    spheres it wrote (``top[c]``: the highest) at the end. The bits depend on the chunk
-    count only: serial and parallel, any threads, give the same result.
+    The spheres are cut into ``FORCE_CHUNKS`` fixed chunks (run in parallel by
+    ``particle_forces_parallel``), each finding its contacts (``pair_contacts``) and adding
+    them up (``add_contacts``): chunk 0 into ``force`` and ``torque``, chunk c > 0 into its
+    own buffers of ``B = (bf, bt, top)`` (c - 1; zero on entry, left zero), added in
+    chunk order over the spheres it wrote (``top[c]``: the highest) at the end; ``X`` is
+    the contact scratch (``contact_scratch``). The bits depend on the chunk count only:
+    serial and parallel, any threads, give the same result.
     """
     bf, bt, top = B
-    pair_contacts(S, T, P, dt, max_overlap, 0, P[0][force.shape[0]])
     for c in range(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        add_contacts(c, FORCE_CHUNKS, P, flags, fo, to, top)
+        pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
+        add_contacts(c, FORCE_CHUNKS, P, X, T[5], flags, fo, to, top)
     for i in range(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
 
 @njit(parallel=True)
-def particle_forces_parallel(S, T, P, dt, force, torque, max_overlap, flags, B):
-    """``particle_forces`` with the slots and the chunks on parallel threads. One call
-    site of the inlined chunk: with two (an if/else on c) numba 0.68 lost the writes to
-    ``top``."""
+def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B):
+    """``particle_forces`` with the chunks on parallel threads. One call site of the inlined
+    chunk: with two (an if/else on c) numba 0.68 lost the writes to ``top``."""
     bf, bt, top = B
-    slots = P[0][force.shape[0]]
-    for c in numba.prange(FORCE_CHUNKS):
-        pair_contacts(S, T, P, dt, max_overlap, c * slots // FORCE_CHUNKS,
-                      (c + 1) * slots // FORCE_CHUNKS)
     for c in numba.prange(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        add_contacts(c, FORCE_CHUNKS, P, flags, fo, to, top)
+        pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
+        add_contacts(c, FORCE_CHUNKS, P, X, T[5], flags, fo, to, top)
     for i in numba.prange(force.shape[0]):
         _sum_chunks(force, torque, B, i)
+
+
+@njit
+def contact_scratch(n, slots):
+    """The contact scratch ``X`` of ``particle_forces`` for n spheres and a pair book of
+    ``slots`` slots: per slot whether in reach; for the list of those, whether each
+    touched, its spheres and its contact's results (``OUT`` rows)."""
+    return (np.zeros(slots, np.bool_), np.zeros(slots, np.bool_),
+            np.zeros((2, slots), np.int32), np.zeros((OUT, slots)))
 
 
 @njit(inline="always")
@@ -1111,19 +1178,20 @@ def kick_parallel(vel, omg, force, torque, pos, mass, inv_inertia, body, max_spe
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pairs, force,
               torque, est, bounds, max_speed, max_overlap, flags, parallel):
-    """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made and the
-    pair books (the current one first: a rebuild writes the spare and may grow it).
+    """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made, the
+    pair books (the current one first: a rebuild writes the spare and may grow it) and the
+    contact scratch (grown with the book).
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
     velocity estimates -> forces (particles, walls, gravity; clumps gather their members')
     -> half kick. Contact forces see the velocities at the new positions' time, estimated
     as v(t+dt/2) + a(t) dt/2 (``est`` = (vel_est, omg_est)): damping and tangential springs
     then act on the velocity of the same instant as the overlap, not half a step earlier,
-    which is what keeps the restitution right at coarse steps. ``pairs = (P, Q, B)``:
+    which is what keeps the restitution right at coarse steps. ``pairs = (P, Q, B, X)``:
     the pair book (neighbour list with each pair's history), the spare book the next
-    rebuild writes, and the chunk buffers of ``particle_forces``. The wall history
-    alternates between ``wall_hist``'s two buffers (swapped by the caller when the step
-    count is odd). ``WL = (hist, cand, parts, ref, shift, skin, load, impulse, near)``:
+    rebuild writes, and the chunk buffers and contact scratch of ``particle_forces``. The
+    wall history alternates between ``wall_hist``'s two buffers (swapped by the caller when
+    the step count is odd). ``WL = (hist, cand, parts, ref, shift, skin, load, impulse, near)``:
     wall history and candidate lists, the wall chunks' scratch, loads and errors (see
     ``wall_forces``); the positions, wall travel and skin that decide when the
     neighbour and wall lists are rebuilt; the force on each wall group at the last step
@@ -1135,7 +1203,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     pos, vel, omg, rad, mass, mtype, body = S
     wall_hist, wall_cand, wall_parts, ref_pos, shift, skin, load, impulse, near = WL
     WB = (*wall_parts, load)
-    P, Q, B = pairs
+    P, Q, B, X = pairs
     vel_est, omg_est = est
     S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
     WH_swap = (wall_hist[2], wall_hist[3], wall_hist[0], wall_hist[1])
@@ -1171,14 +1239,17 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             _move_walls(W, dt, shift)
         if _lists_stale(moved2, shift, skin):
             P, Q = build_neighbours(pos, rad, body, skin, grid, P, Q), P
+            if X[0].shape[0] < P[1].shape[0]:  # the book grew: so does the scratch
+                X = contact_scratch(n, P[1].shape[0])
             build_wall_candidates(pos, rad, body, W, skin, wall_cand, near, wall_hist, ref_pos,
                                   shift, flags)
         odd = s % 2 == 1
         if flags[0] == OK:
             if parallel:
-                particle_forces_parallel(S_est, T, P, dt, force, torque, max_overlap, flags, B)
+                particle_forces_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags,
+                                         B)
             else:
-                particle_forces(S_est, T, P, dt, force, torque, max_overlap, flags, B)
+                particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B)
         if n_walls > 0 and flags[0] == OK:
             WH = WH_swap if odd else wall_hist
             if parallel:
@@ -1208,8 +1279,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             bad_sphere(vel, pos, body, max_speed, flags)
         if flags[0] != OK:
             flags[2] = step0 + s
-            return s, P, Q
-    return n_steps, P, Q
+            return s, P, Q, X
+    return n_steps, P, Q, X
 
 
 @njit(inline="always")

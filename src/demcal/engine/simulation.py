@@ -28,12 +28,12 @@ PARALLEL_MIN_SPHERES = 2000
 
 def pair_book(n: int, slots_per_sphere: int = 6) -> tuple:
     """An empty pair book for n spheres (``demcal.engine.kernels``): row starts, partners,
-    histories (with the contact pass's results), touching flags, each slot's sphere; the
-    rebuilds grow it when a bed needs more slots."""
+    histories, touching flags, each slot's sphere; the rebuilds grow it when a bed needs
+    more slots."""
     size = slots_per_sphere * n + 64
     return (np.zeros(n + 1, dtype=np.int64), np.full(size, -1, dtype=np.int32),
             np.zeros((kernels.HIST, size)), np.zeros(size, dtype=np.bool_),
-            np.zeros(size, dtype=np.int32), np.zeros((kernels.LANES, size)))
+            np.zeros(size, dtype=np.int32))
 
 
 class UnstableSimulationError(DemcalError):
@@ -229,7 +229,8 @@ class Simulation:
             # force and torque buffers of the chunks after the first, highest index written
             (np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
              np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
-             np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)))
+             np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)),
+            kernels.contact_scratch(n, pair_book(n)[1].size))  # as large as the book
 
     # ------------------------------------------------------------------ running
 
@@ -277,12 +278,12 @@ class Simulation:
         t = self.tables
         pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
                 t.rolling_model, t.rolling_damping)
-        done, book, spare = kernels.run_steps(
+        done, book, spare, scratch = kernels.run_steps(
             steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps, pair,
             self._walls, self._wall_book, self._grid, self._pairs, self._force, self._torque,
             self._est, self._bounds, self.max_speed, self.max_overlap, self._flags,
             self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
-        self._pairs = (book, spare, self._pairs[2])
+        self._pairs = (book, spare, self._pairs[2], scratch)
         if done % 2 == 1:  # the latest histories are in the second buffers
             w = self._wall_book[0]
             self._wall_book = ((w[2], w[3], w[0], w[1]), *self._wall_book[1:])
@@ -351,7 +352,7 @@ class Simulation:
         arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(),
                   *self._wall_book[0], *self._wall_book[2], *self._wall_book[1:], *self._walls,
                   *self._grid,
-                  *self._pairs[0], *self._pairs[1], *self._pairs[2],
+                  *self._pairs[0], *self._pairs[1], *self._pairs[2], *self._pairs[3],
                   self._force, self._torque, *self._est]
         return int(sum(a.nbytes for a in arrays if isinstance(a, np.ndarray)))
 
