@@ -275,12 +275,12 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
             for cy in range(max(ci[1] - 1, 0), min(ci[1] + 2, d1)):
                 for cz in range(max(ci[2] - 1, 0), min(ci[2] + 2, d2)):
                     j = cell_start[(cx * d1 + cy) * d2 + cz]
-                    while j >= 0:
+                    while j > i:  # a cell lists its spheres from the highest index down
                         dx = pos[j, 0] - pos[i, 0]
                         dy = pos[j, 1] - pos[i, 1]
                         dz = pos[j, 2] - pos[i, 2]
                         reach = rad[i] + rad[j] + skin
-                        if (j > i and dx * dx + dy * dy + dz * dz < reach * reach
+                        if (dx * dx + dy * dy + dz * dz < reach * reach
                                 and (body[i] < 0 or body[i] != body[j])):
                             if k == nbr.shape[0]:
                                 nbr, hist, touch, owner = _grown(nbr, hist, touch, owner,
