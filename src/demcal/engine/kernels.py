@@ -1180,7 +1180,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
               torque, est, bounds, max_speed, max_overlap, flags, parallel):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made, the
     pair books (the current one first: a rebuild writes the spare and may grow it) and the
-    contact scratch (grown with the book).
+    contact scratch (grown at a rebuild that uses more slots than it holds).
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
     velocity estimates -> forces (particles, walls, gravity; clumps gather their members')
@@ -1239,8 +1239,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             _move_walls(W, dt, shift)
         if _lists_stale(moved2, shift, skin):
             P, Q = build_neighbours(pos, rad, body, skin, grid, P, Q), P
-            if X[0].shape[0] < P[1].shape[0]:  # the book grew: so does the scratch
-                X = contact_scratch(n, P[1].shape[0])
+            slots = P[0][n]
+            if X[0].shape[0] < slots:  # more slots in use: the scratch grows, with room
+                X = contact_scratch(n, slots + slots // 4 + 64)
             build_wall_candidates(pos, rad, body, W, skin, wall_cand, near, wall_hist, ref_pos,
                                   shift, flags)
         odd = s % 2 == 1

@@ -230,7 +230,7 @@ class Simulation:
             (np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
              np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
              np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)),
-            kernels.contact_scratch(n, pair_book(n)[1].size))  # as large as the book
+            kernels.contact_scratch(n, 64))  # grown to the slots in use at the first build
 
     # ------------------------------------------------------------------ running
 
