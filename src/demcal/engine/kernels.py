@@ -1076,8 +1076,8 @@ def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, bod
     (``vel_est``, ``omg_est``) and its force restarts from gravity, and leaving ``bounds``
     removes it; the others' forces restart from zero (clump members get theirs from the
     clump). ``moved[i]``: a free sphere's squared distance from ``ref_pos``, else 0.
-
-    Written as selects over all spheres (no early exit), so LLVM vectorises it."""
+    Branch-free, with no early exit, so that threads can take chunks of it (LLVM's cost
+    model declines to vectorise the stride-3 accesses)."""
     half = 0.5 * dt
     first = np.uint64(lo)
     for k in range(hi - lo):
@@ -1116,7 +1116,7 @@ def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, bod
 def kick(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt, lo, hi):
     """The second half kick of free spheres lo:hi (the (n, 3) arrays flat); returns how many
     spheres not removed have a non-finite position or velocity or a speed above
-    ``max_speed`` (``bad_sphere`` names one). Selects only: vectorised."""
+    ``max_speed`` (``bad_sphere`` names one). Branch-free, as ``drift``."""
     half = 0.5 * dt
     bad = 0
     first = np.uint64(lo)
@@ -1212,7 +1212,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     has_clumps = C[0].shape[0] > 0
     qtmp = np.zeros(4)
     half = 0.5 * dt
-    # flat views of the (n, 3) arrays, for the vectorised drift and kick
+    # flat views of the (n, 3) arrays, for drift and kick
     pos_f, vel_f, omg_f = pos.reshape(-1), vel.reshape(-1), omg.reshape(-1)
     vel_est_f, omg_est_f = vel_est.reshape(-1), omg_est.reshape(-1)
     force_f, torque_f, ref_f = force.reshape(-1), torque.reshape(-1), ref_pos.reshape(-1)
