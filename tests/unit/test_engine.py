@@ -39,7 +39,7 @@ def _forces(sim, brute):
     kernels.particle_forces(spheres, pair, book, kernels.contact_scratch(n, book[1].size),
                             sim.dt, force, torque, 0.5, flags, buffers)
     assert flags[0] == kernels.OK
-    start, partners, _, touch = book[:4]
+    start, partners, _, touch, _ = book
     rows = np.repeat(np.arange(n), np.diff(start))
     pairs = {(int(rows[q]), int(partners[q])) for q in np.nonzero(touch[:start[-1]])[0]}
     return force, torque, pairs

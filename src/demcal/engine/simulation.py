@@ -317,12 +317,12 @@ class Simulation:
 
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        start, _, _, touch = self._pairs[0][:4]
+        start, _, _, touch, _ = self._pairs[0]
         return int(touch[:start[-1]].sum())
 
     def particle_contacts(self) -> Contacts:
         """Particle-particle contacts at the latest step, each once (i < j)."""
-        start, partner, hist, touch, owner = self._pairs[0][:5]
+        start, partner, hist, touch, owner = self._pairs[0]
         slot = np.nonzero(touch[:start[-1]])[0]
         return Contacts(owner[slot].astype(np.int64), partner[slot].astype(np.int64),
                         hist[6:9, slot].T.copy())
