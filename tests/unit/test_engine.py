@@ -199,3 +199,21 @@ def test_compiling_and_cache_loading_processes_give_the_same_bits(tmp_path):
     out = [subprocess.run([sys.executable, "-c", script], env=env, cwd=root, text=True,
                           capture_output=True, check=True).stdout.strip() for _ in range(2)]
     assert out[0] == out[1] and len(out[0]) == 64
+
+
+def test_particle_contacts_name_each_pair_once_with_its_hertz_force():
+    """Three spheres in a row along x, each pressed 1 % of R into the next, at rest, without
+    gravity or damping (e = 1): two contacts (0, 1) and (1, 2), and the force on the first
+    sphere of each is the Hertz force 4/3 E* sqrt(R*) delta^1.5 along -x (at rest the
+    step-mean normal force is the plain one)."""
+    delta = 0.01 * RADIUS
+    x = np.array([0.0, 2 * RADIUS - delta, 4 * RADIUS - 2 * delta])
+    state = ParticleState.spheres(np.c_[x, np.zeros(3), np.zeros(3)], RADIUS, SOY.density)
+    sim = Simulation(model(e=1.0), state, [], gravity=(0, 0, 0))
+    sim.run(1)
+    c = sim.particle_contacts()
+    assert sorted(zip(c.i.tolist(), c.j.tolist(), strict=True)) == [(0, 1), (1, 2)]
+    e_star = sim.tables.e_star[0, 0]
+    hertz = 4.0 / 3.0 * e_star * np.sqrt(0.5 * RADIUS) * delta ** 1.5
+    assert np.allclose(c.force, [[-hertz, 0.0, 0.0]] * 2, rtol=1e-9, atol=1e-12 * hertz)
+    assert sim.contacts() == 2
