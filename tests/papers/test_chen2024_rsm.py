@@ -26,6 +26,14 @@ def surface():
     return fit_response_surface(Design("table6", FACTORS, coded), a[:, 3])
 
 
+def _as_printed(value, printed, digits):
+    """Whether ``value`` prints as ``printed`` to ``digits`` decimals: within half a unit of
+    the last digit, a tie included. (B1*B2's sum of squares is exactly the tie 0.09245,
+    printed 0.0924; the fit gives it to within an ulp either side depending on the machine's
+    BLAS, so ``round`` went one way on one machine and the other on the next.)"""
+    return abs(value - printed) <= 0.5 * 10.0 ** -digits * (1 + 1e-9)
+
+
 def test_table7_anova_to_its_printed_precision(surface):
     t = surface.anova
     printed = {  # source: (SS, df, MS, F, p) as Table 7 prints them
@@ -41,14 +49,14 @@ def test_table7_anova_to_its_printed_precision(surface):
     for source, (ss, df, ms, f, p) in printed.items():
         row = t.row(source)
         digits = max(len(str(ss).split(".")[1]), 2)
-        assert round(row.sum_sq, digits) == pytest.approx(ss, abs=1e-9), source
+        assert _as_printed(row.sum_sq, ss, digits), source
         assert row.df == df, source
         if ms is not None:
-            assert round(row.mean_sq, len(str(ms).split(".")[1])) == pytest.approx(ms), source
+            assert _as_printed(row.mean_sq, ms, len(str(ms).split(".")[1])), source
         if f is not None:
-            assert round(row.F, len(str(f).split(".")[1])) == pytest.approx(f), source
+            assert _as_printed(row.F, f, len(str(f).split(".")[1])), source
         if p is not None:
-            assert round(row.p, 4) == pytest.approx(p), source
+            assert _as_printed(row.p, p, 4), source
     assert t.row("Model").p < 1e-4 and t.row("B3").p < 1e-4
     assert [r.mark for r in t.rows[:10]] == ["**", "**", "**", "**", "", "", "*", "*", "**", ""]
     assert round(t.fit["r2"], 4) == 0.9807 and round(t.fit["r2_adj"], 4) == 0.9632
