@@ -8,20 +8,22 @@ Flat arrays only, bundled in tuples so signatures stay short:
 - pair tables ``T = (e_star, g_star, beta, mu_s, mu_r, rolling, eta_r)``: (n_types, n_types)
   arrays so one compilation serves every parameter set, the rolling law's id and the epsd
   dashpot ratio.
-- the pair book ``P = (start, nbr, hist, touch)``: the Verlet list of partners j > i of all
-  spheres in one packed run of slots (sphere i's are ``start[i]:start[i + 1]``), and per
-  slot the pair's ``HIST`` history numbers and whether it touches now. History lives in the
-  list slot, so a step neither searches nor copies it, and a step reads the book as one
-  stream; a rebuild writes a second book, carrying the touching pairs' history over, and
-  grows it when it is full. ``HIST`` = the tangential displacement (0:3), the
-  rolling-spring torque of ``epsd`` (3:6) and the last contact force on the sphere (6:9,
-  for observers). Wall contacts keep ``(old_partner, old_hist, new_partner, new_hist)`` per
+- the pair book ``P = (start, nbr, hist, touch, owner)``: the Verlet list of partners j > i
+  of all spheres in one packed run of slots (sphere i's are ``start[i]:start[i + 1]``), and
+  per slot the pair's ``HIST`` history numbers (``hist[:, q]``), whether it touches now and
+  its sphere i. History lives in the list slot, so a step never searches for it; a rebuild
+  writes a second book, carrying the touching pairs' history over, and grows it when it is
+  full. ``HIST`` = the tangential displacement (0:3), the rolling-spring torque of ``epsd``
+  (3:6) and the last contact force on the sphere (6:9, for observers). The contact
+  scratch ``X`` (``contact_scratch``) holds a step's list of pairs in reach and their
+  results. Wall contacts keep ``(old_partner, old_hist, new_partner, new_hist)`` per
   sphere, alternating each step.
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
 Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop but a pair
-book growing at a rebuild (``_grown``).
+book (``_grown``) or the contact scratch growing at a rebuild. The hot passes are written so
+that LLVM vectorises them (see ``pair_contacts``).
 """
 
 from __future__ import annotations
