@@ -142,6 +142,8 @@ def test_bad_wall_clump_and_run_input_meets_clear_errors():
         Simulation(model(), state, [floor()], bounds=((0, 0, 0), (1, -1, 1)))
     with pytest.raises(ConfigError, match=r"skin = 5.0: must be in \(0, 2\]"):
         Simulation(model(), state, [floor()], skin=5.0)
+    with pytest.raises(ConfigError, match=r"max_wall_candidates = 0: must be an integer >= 1"):
+        Simulation(model(), state, [floor()], max_wall_candidates=0)
     with pytest.raises(ConfigError, match=r"gravity at t = 0 s = \[0.0, nan, 0.0\]: must be"):
         Simulation(model(), state, [floor()], gravity=lambda t: (0.0, float("nan"), 0.0))
     sim = Simulation(model(), state, [floor()],

@@ -16,8 +16,9 @@ Flat arrays only, bundled in tuples so signatures stay short:
   full. ``HIST`` = the tangential displacement (0:3), the rolling-spring torque of ``epsd``
   (3:6) and the last contact force on the sphere (6:9, for observers). The contact
   scratch ``X`` (``contact_scratch``) holds a step's list of pairs in reach and their
-  results. Wall contacts keep ``(old_partner, old_hist, new_partner, new_hist)`` per
-  sphere, alternating each step.
+  results. The wall book ``V`` (``build_wall_book``) is the same for sphere-wall element
+  pairs: the spheres near walls, their candidate elements in runs of slots, each slot's
+  history and whether it touches; the wall list (``wall_list``) is its contact scratch.
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
@@ -42,6 +43,11 @@ HIST = 9  # numbers kept per contact
 # and whether the overlap is too deep (1).
 ARM_I, ROLL_I, TORQUE_J, TOO_DEEP = HIST, HIST + 3, HIST + 6, HIST + 9
 OUT = HIST + 10
+# Rows of a wall contact in the wall list: its overlap, unit normal, tangential history and
+# rolling spring (read, then replaced by the new ones), last normal force, and its results:
+# the force and the torque on the sphere.
+W_DELTA, W_NORMAL, W_SHEAR, W_ROLL, W_FN, W_FORCE, W_TORQUE = 0, 1, 4, 7, 10, 11, 14
+W_ROWS = 17
 # Fixed chunks of the parallel pair loop: the results are the same bits on any thread count.
 FORCE_CHUNKS = 4
 
@@ -66,7 +72,6 @@ NOT_FINITE = 2
 TOO_FAST = 3
 DEEP_OVERLAP = 4
 WALL_OVERFLOW = 5
-WALL_HISTORY_OVERFLOW = 7
 
 
 @njit(inline="always")
@@ -702,56 +707,92 @@ def _wall_gap(kind, g, w, px, py, pz):
 
 
 @njit
-def build_wall_candidates(pos, rad, body, W, skin, cand, near, H, ref_pos, wall_shift, flags):
-    """Per sphere, the wall elements within its radius plus ``skin``, in element order: a
-    Verlet list that stays valid while particles and walls together move less than
-    ``skin / 2``; ``near`` lists the spheres with any (-1 ends it), the only ones
-    ``wall_forces`` visits, and the others' wall histories ``H`` are cleared. Records the
-    positions of this build in ``ref_pos`` (for the neighbour list too).
+def wall_book(n, slots):
+    """An empty wall book for n spheres with room for ``slots`` sphere-element pairs (see
+    ``build_wall_book``)."""
+    return (np.full(n, -1, np.int64), np.full(n, -1, np.int64), np.zeros(n + 1, np.int64),
+            np.zeros(slots, np.int64), np.zeros((HIST, slots)), np.zeros(slots, np.bool_))
 
-    Element by element, so each element's bounding sphere is found once and spheres outside
-    it (most, for a mesh) skip the closest-point search."""
-    kind, geom = W[0], W[1]
+
+@njit
+def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, wall_shift,
+                    flags):
+    """The wall book: per sphere, the wall elements within its radius plus ``skin``, in
+    element order, a Verlet list valid while particles and walls together move less than
+    ``skin / 2``. ``new = (near, where, start, elem, hist, touch)``: the spheres that have
+    any (``near``, -1 ends it; ``where[i]``: sphere i's place in it, or -1), near sphere
+    s's pairs in the slots ``start[s]:start[s + 1]`` with their element, their ``HIST``
+    history numbers and whether they touch (kept from the ``old`` book for the pairs that
+    touched). Returns the book (larger than ``new`` when it was full; ``new`` itself, half
+    written, after an error in ``flags``). Records the positions of this build in
+    ``ref_pos`` (for the neighbour list too).
+
+    Each element's bounding box is found first, so the spheres outside it (most, for a
+    mesh) skip the closest-point search."""
+    near, where, start, elem, hist, touch = new
+    kind, geom = W[0], W[1]  # unpacked once: each use of W[k] in a loop costs reference counts
     n = pos.shape[0]
-    cand[:, :] = -1
-    count = near  # the candidates per sphere first, the list of spheres near walls after
-    count[:] = 0
+    box = np.empty((kind.shape[0], 6))
     for w in range(kind.shape[0]):
-        lx, ly, lz, hx, hy, hz = _bounding_box(kind[w], geom, w)
-        for i in range(n):
-            if body[i] == REMOVED:
-                continue
+        box[w, 0], box[w, 1], box[w, 2], box[w, 3], box[w, 4], box[w, 5] = _bounding_box(
+            kind[w], geom, w)
+    m = k = 0
+    for i in range(n):
+        if body[i] == REMOVED:
+            where[i] = -1
+            continue
+        for d in range(3):
+            ref_pos[i, d] = pos[i, d]
+        first = k
+        px, py, pz = pos[i, 0], pos[i, 1], pos[i, 2]
+        far = rad[i] + skin
+        for w in range(kind.shape[0]):
             # the squared distance from the sphere's centre to the element's box, a lower
             # bound of the distance to the element (0 inside the box, and for a plane)
-            px, py, pz = pos[i, 0], pos[i, 1], pos[i, 2]
-            ex, ey, ez = max(lx - px, px - hx, 0.0), max(ly - py, py - hy, 0.0), max(
-                lz - pz, pz - hz, 0.0)
-            far = rad[i] + skin
+            ex = max(box[w, 0] - px, px - box[w, 3], 0.0)
+            ey = max(box[w, 1] - py, py - box[w, 4], 0.0)
+            ez = max(box[w, 2] - pz, pz - box[w, 5], 0.0)
             if ex * ex + ey * ey + ez * ez > (far + 1e-9 * far) ** 2:  # a margin: the exact
-                continue  # test below decides the cases near it
-            h = _wall_gap(kind[w], geom, w, px, py, pz)[0]
-            if h < far:
-                if count[i] < cand.shape[1]:
-                    cand[i, count[i]] = w
-                count[i] += 1
-    for i in range(n):
-        if count[i] > cand.shape[1]:
+                continue  # test decides the cases near it
+            if _wall_gap(kind[w], geom, w, px, py, pz)[0] < far:
+                if k == elem.shape[0]:
+                    elem, hist, touch = _grown_wall_slots(elem, k)
+                elem[k] = w
+                k += 1
+        if k - first > max_candidates:
             flags[0], flags[1] = WALL_OVERFLOW, i
-            return
-    m = 0
-    for i in range(n):
-        if body[i] != REMOVED:
-            for k in range(3):
-                ref_pos[i, k] = pos[i, k]
-        has = count[i] > 0
-        if has:
-            near[m] = i  # m <= i: count[i] is read before
+            return new
+        where[i] = -1
+        if k > first:
+            near[m], start[m], where[i] = i, first, m
             m += 1
-        else:
-            H[0][i, :] = -1
-            H[2][i, :] = -1
     near[m:] = -1
+    start[m] = k
+    _o_near, o_where, o_start, o_elem, o_hist, o_touch = old
+    for s in range(m):
+        was = o_where[near[s]]
+        for q in range(start[s], start[s + 1]):
+            touch[q] = False
+            if was < 0:
+                continue
+            for p in range(o_start[was], o_start[was + 1]):
+                if o_elem[p] == elem[q]:
+                    if o_touch[p]:
+                        touch[q] = True
+                        for d in range(HIST):
+                            hist[d, q] = o_hist[d, p]
+                    break
     wall_shift[:] = 0.0
+    return near, where, start, elem, hist, touch
+
+
+@njit
+def _grown_wall_slots(elem, k):
+    """A wall book's slot arrays with room for more pairs, the first k elements kept."""
+    size = 2 * elem.shape[0] + 64
+    new_elem = np.empty(size, np.int64)
+    new_elem[:k] = elem[:k]
+    return new_elem, np.empty((HIST, size)), np.empty(size, np.bool_)
 
 
 @njit(inline="always")
@@ -775,122 +816,187 @@ def _bounding_box(kind, g, w):
             max(g[w, 1], g[w, 4], g[w, 7]), max(g[w, 2], g[w, 5], g[w, 8]))
 
 
+@njit
+def wall_list(slots):
+    """The wall contacts' list of ``wall_forces`` for a wall book of ``slots`` slots: per
+    contact its sphere, slot and element (3 rows) and its ``W_ROWS`` numbers."""
+    return np.zeros((3, slots), np.int64), np.zeros((W_ROWS, slots))
+
+
 @njit(inline="always")
-def _wall_chunk(S, T, W, H, dt, cand, near, lo, hi, scratch, force, torque, wall_load,
-                max_overlap, error):
-    """Add the forces of the wall elements in the candidate lists of the spheres
-    ``near[lo:hi]``; ``wall_load[group]`` receives their force on each wall (zeroed first),
-    ``error`` the first error (code, sphere).
+def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap):
+    """Chunk c of the spheres near walls: their wall contacts listed (``_wall_hits``),
+    computed (``_wall_contacts`` with the pair table's law) and added up (``_wall_sums``),
+    in the wall list ``WX`` from the chunk's first slot on."""
+    scratch, parts, errors = WB[0], WB[1], WB[2]
+    ends, rows = WX
+    near, start = V[0], V[2]
+    m = _near_count(near)
+    a, b = c * m // FORCE_CHUNKS, (c + 1) * m // FORCE_CHUNKS
+    lo = start[a]
+    hi = _wall_hits(S, W, V, dt, a, b, scratch[c], ends, rows, max_overlap, errors[c])
+    r = (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8],
+         rows[9], rows[10], rows[11], rows[12], rows[13], rows[14], rows[15], rows[16])
+    rolling = T[5]
+    if rolling == ROLL_STANDARD:
+        _wall_contacts_standard(S, T, W, ends[0], ends[2], r, dt, lo, hi)
+    elif rolling == ROLL_CDT:
+        _wall_contacts_cdt(S, T, W, ends[0], ends[2], r, dt, lo, hi)
+    else:
+        _wall_contacts_epsd(S, T, W, ends[0], ends[2], r, dt, lo, hi)
+    _wall_sums(W, V, ends, rows, lo, hi, force, torque, parts[c])
+
+
+@njit(inline="always")
+def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, max_overlap, error):
+    """List the wall contacts of the near spheres a:b (the wall book ``V``) from their first
+    slot on: per sphere, the elements in reach this step (as the pair passes decide it),
+    each once (see ``_shadowed``), with the geometry and history ``_wall_contacts`` needs;
+    ``touch`` becomes whether listed. Returns the end of the list; ``error`` receives the
+    first error (code, sphere), which ends the list.
 
     A mesh is one ``group``: a sphere touching a face of it ignores its edge and vertex
     contacts there (they are the same contact seen from the neighbouring triangle), and
     coincident edge contacts count once.
     """
-    pos, vel, omg, rad, mass, mtype, _body = S
-    e_star, g_star, beta, mu_s, mu_r, rolling, eta_r = T
-    kind, geom, wvel, wtype, group = W
-    old_partner, old_hist, new_partner, new_hist = H
-    wall_load[:, :] = 0.0
+    pos, vel, rad = S[0], S[1], S[3]
+    kind, geom, wvel, _wtype, group = W
+    near, _where, start, elem, hist, touch = V
     error[0] = OK
-    for sphere in range(lo, hi):
-        i = near[sphere]
-        for k in range(new_partner.shape[1]):  # clear the row (filled from the front)
-            if new_partner[i, k] < 0:
-                break
-            new_partner[i, k] = -1
+    k = start[a]
+    for s in range(a, b):
+        i = near[s]
         m = 0
-        for k in range(cand.shape[1]):
-            w = cand[i, k]
-            if w < 0:
-                break
+        for q in range(start[s], start[s + 1]):
+            w = elem[q]
             h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
             if h >= rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt:
                 continue
             nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
             vn = ((vel[i, 0] - wvel[w, 0]) * nx + (vel[i, 1] - wvel[w, 1]) * ny
                   + (vel[i, 2] - wvel[w, 2]) * nz)
-            if h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair loop)
+            if h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair passes)
                 scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
                 scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
                 scratch[m, 6], scratch[m, 7], scratch[m, 8] = nx, ny, nz
+                scratch[m, 9] = q
                 m += 1
-        count = 0
-        for a in range(m):
-            w = int(scratch[a, 0])
-            if scratch[a, 5] == 0.0 and _shadowed(scratch, a, m, group):
+        first = k
+        for e in range(m):
+            if scratch[e, 5] == 0.0 and _shadowed(scratch, e, m, group):
                 continue
-            if count >= new_partner.shape[1]:
-                error[0], error[1] = WALL_HISTORY_OVERFLOW, i
-                return
-            h = scratch[a, 4]
-            delta = rad[i] - h
+            delta = rad[i] - scratch[e, 4]
             if delta > max_overlap * rad[i]:
                 error[0], error[1] = DEEP_OVERLAP, i
-                return
-            nx, ny, nz = scratch[a, 6], scratch[a, 7], scratch[a, 8]
-            r_ci = rad[i] - delta
-            a0, a1, a2 = _cross(omg[i, 0], omg[i, 1], omg[i, 2], nx, ny, nz)
-            # the element's history from the last step, if it touched then; indexed here,
-            # not in a helper: an array handed to one costs reference counting per contact
-            x0 = x1 = x2 = m0 = m1 = m2 = fn_prev = 0.0
-            for k in range(old_partner.shape[1]):
-                if old_partner[i, k] == w:
-                    x0, x1, x2 = old_hist[i, k, 0], old_hist[i, k, 1], old_hist[i, k, 2]
-                    m0, m1, m2 = old_hist[i, k, 3], old_hist[i, k, 4], old_hist[i, k, 5]
-                    fn_prev = -(old_hist[i, k, 6] * nx + old_hist[i, k, 7] * ny
-                                + old_hist[i, k, 8] * nz)
-                    break
-                if old_partner[i, k] < 0:
-                    break
-            ti, tw = mtype[i], wtype[w]
-            out = contact(delta, nx, ny, nz, vel[i, 0] + r_ci * a0 - wvel[w, 0],
-                          vel[i, 1] + r_ci * a1 - wvel[w, 1], vel[i, 2] + r_ci * a2 - wvel[w, 2],
-                          omg[i, 0], omg[i, 1], omg[i, 2], 0.0, 0.0, 0.0, r_ci, 0.0, rad[i],
-                          mass[i], 1.4 * mass[i] * rad[i] ** 2, e_star[ti, tw], g_star[ti, tw],
-                          beta[ti, tw], mu_s[ti, tw], mu_r[ti, tw], rolling, eta_r, dt,
-                          x0, x1, x2, m0, m1, m2, fn_prev)
-            new_partner[i, count] = w
-            for k in range(6):
-                new_hist[i, count, k] = out[9 + k]
-            for k in range(3):
-                new_hist[i, count, 6 + k] = out[k]
-            count += 1
-            c0, c1, c2 = _cross(nx, ny, nz, out[15], out[16], out[17])
-            torque[i, 0] += r_ci * c0 + out[3]
-            torque[i, 1] += r_ci * c1 + out[4]
-            torque[i, 2] += r_ci * c2 + out[5]
-            gr = group[w]
-            for k in range(3):
-                force[i, k] += out[k]
-                wall_load[gr, k] -= out[k]
+                return k
+            q = int(scratch[e, 9])
+            nx, ny, nz = scratch[e, 6], scratch[e, 7], scratch[e, 8]
+            ends[0, k], ends[1, k], ends[2, k] = i, q, int(scratch[e, 0])
+            rows[W_DELTA, k] = delta
+            rows[W_NORMAL, k], rows[W_NORMAL + 1, k], rows[W_NORMAL + 2, k] = nx, ny, nz
+            # its history from the last step, if it touched then
+            was = touch[q]
+            for d in range(6):
+                rows[W_SHEAR + d, k] = hist[d, q] if was else 0.0
+            rows[W_FN, k] = -(hist[6, q] * nx + hist[7, q] * ny + hist[8, q] * nz) if was else 0.0
+            k += 1
+        for q in range(start[s], start[s + 1]):
+            touch[q] = False
+        for e in range(first, k):
+            touch[ends[1, e]] = True
+    return k
+
+
+@njit(forceinline=True)
+def _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, law):
+    """The contact of each wall contact listed at k (lo <= k < hi) by ``_wall_hits``
+    (sphere ``ei[k]``, element ``ew[k]``): its new history, force and torque on the sphere,
+    in its rows ``r`` (a tuple of the wall list's rows). Vectorised, as
+    ``_pair_contacts``; the same bits as one contact at a time."""
+    _pos, vel, omg, rad, mass, mtype, _body = S
+    e_star, g_star, beta, mu_s, mu_r, _rolling, eta_r = T
+    wvel, wtype = W[2], W[3]
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        a = first + np.uint64(k)
+        i, w = ei[a], ew[a]
+        delta, nx, ny, nz = r[W_DELTA][a], r[W_NORMAL][a], r[W_NORMAL + 1][a], r[W_NORMAL + 2][a]
+        r_ci = rad[i] - delta
+        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
+        a0, a1, a2 = _cross(oxi, oyi, ozi, nx, ny, nz)
+        ti, tw = mtype[i], wtype[w]
+        mi, ri = mass[i], rad[i]
+        f = contact(delta, nx, ny, nz, vel[i, 0] + r_ci * a0 - wvel[w, 0],
+                    vel[i, 1] + r_ci * a1 - wvel[w, 1], vel[i, 2] + r_ci * a2 - wvel[w, 2],
+                    oxi, oyi, ozi, 0.0, 0.0, 0.0, r_ci, 0.0, ri, mi, 1.4 * mi * ri ** 2,
+                    e_star[ti, tw], g_star[ti, tw], beta[ti, tw], mu_s[ti, tw], mu_r[ti, tw],
+                    law, eta_r, dt, r[W_SHEAR][a], r[W_SHEAR + 1][a], r[W_SHEAR + 2][a],
+                    r[W_ROLL][a], r[W_ROLL + 1][a], r[W_ROLL + 2][a], r[W_FN][a])
+        r[W_SHEAR][a], r[W_SHEAR + 1][a], r[W_SHEAR + 2][a] = f[9], f[10], f[11]
+        if law == ROLL_EPSD:
+            r[W_ROLL][a], r[W_ROLL + 1][a], r[W_ROLL + 2][a] = f[12], f[13], f[14]
+        r[W_FORCE][a], r[W_FORCE + 1][a], r[W_FORCE + 2][a] = f[0], f[1], f[2]
+        c0, c1, c2 = _cross(nx, ny, nz, f[15], f[16], f[17])
+        r[W_TORQUE][a] = r_ci * c0 + f[3]
+        r[W_TORQUE + 1][a] = r_ci * c1 + f[4]
+        r[W_TORQUE + 2][a] = r_ci * c2 + f[5]
+
+
+@njit(**NOALIAS)
+def _wall_contacts_standard(S, T, W, ei, ew, r, dt, lo, hi):
+    _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, ROLL_STANDARD)
+
+
+@njit(**NOALIAS)
+def _wall_contacts_cdt(S, T, W, ei, ew, r, dt, lo, hi):
+    _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, ROLL_CDT)
+
+
+@njit(**NOALIAS)
+def _wall_contacts_epsd(S, T, W, ei, ew, r, dt, lo, hi):
+    _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, ROLL_EPSD)
+
+
+@njit(inline="always")
+def _wall_sums(W, V, ends, rows, lo, hi, force, torque, wall_load):
+    """Store the new histories of the listed wall contacts lo:hi in the wall book ``V`` and
+    add their forces and torques to their spheres, in list order, and their forces on the
+    walls into ``wall_load[group]`` (zeroed first)."""
+    group = W[4]
+    hist = V[4]
+    wall_load[:, :] = 0.0
+    for a in range(lo, hi):
+        i, q, w = ends[0, a], ends[1, a], ends[2, a]
+        gr = group[w]
+        for d in range(6):
+            hist[d, q] = rows[W_SHEAR + d, a]
+        for d in range(3):
+            hist[6 + d, q] = rows[W_FORCE + d, a]
+            torque[i, d] += rows[W_TORQUE + d, a]
+        for d in range(3):
+            force[i, d] += rows[W_FORCE + d, a]
+            wall_load[gr, d] -= rows[W_FORCE + d, a]
 
 
 @njit
-def wall_forces(S, T, W, H, dt, cand, near, WB, force, torque, max_overlap, flags):
-    """Add the forces of the wall elements on the spheres ``near`` (``_wall_chunk``), cut
-    into ``FORCE_CHUNKS`` fixed chunks of that list (run in parallel by
-    ``wall_forces_parallel``), each with its part ``WB = (scratch, parts, errors, load)``:
-    their loads are summed into ``load`` (the force on each wall) in chunk order, and the
-    first chunk's error is raised. The same bits on any thread count."""
-    scratch, parts, errors, _load = WB
-    m = _near_count(near)
+def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags):
+    """Add the forces of the wall elements on the spheres near them (``_wall_chunk``; the
+    wall book ``V``, see ``build_wall_book``), cut into ``FORCE_CHUNKS`` fixed chunks of
+    the near spheres (run in parallel by ``wall_forces_parallel``), each with its part
+    ``WB = (scratch, parts, errors, load)``: their loads are summed into ``load`` (the
+    force on each wall) in chunk order, and the first chunk's error is raised. ``WX``: the
+    wall list (``wall_list``). The same bits on any thread count."""
     for c in range(FORCE_CHUNKS):
-        _wall_chunk(S, T, W, H, dt, cand, near, c * m // FORCE_CHUNKS,
-                    (c + 1) * m // FORCE_CHUNKS, scratch[c], force, torque, parts[c],
-                    max_overlap, errors[c])
+        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap)
     _merge_wall_chunks(WB, flags)
 
 
 @njit(parallel=True)
-def wall_forces_parallel(S, T, W, H, dt, cand, near, WB, force, torque, max_overlap, flags):
+def wall_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags):
     """``wall_forces`` with the chunks on parallel threads (a sphere's forces are written
     by its chunk only)."""
-    scratch, parts, errors, _load = WB
-    m = _near_count(near)
     for c in numba.prange(FORCE_CHUNKS):
-        _wall_chunk(S, T, W, H, dt, cand, near, c * m // FORCE_CHUNKS,
-                    (c + 1) * m // FORCE_CHUNKS, scratch[c], force, torque, parts[c],
-                    max_overlap, errors[c])
+        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap)
     _merge_wall_chunks(WB, flags)
 
 
@@ -1178,11 +1284,12 @@ def kick_parallel(vel, omg, force, torque, pos, mass, inv_inertia, body, max_spe
 
 
 @njit
-def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pairs, force,
-              torque, est, bounds, max_speed, max_overlap, flags, parallel):
+def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, grid, pairs,
+              force, torque, est, bounds, max_speed, max_overlap, flags, parallel):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made, the
-    pair books (the current one first: a rebuild writes the spare and may grow it) and the
-    contact scratch (grown at a rebuild that uses more slots than it holds).
+    pair books, chunk buffers and contact scratch ``(P, Q, B, X)`` and the wall books and
+    list ``(V, V2, WX)``, the current book first in each (a rebuild writes the spare and
+    may grow it; the scratch and list grow at a rebuild that needs more room).
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
     velocity estimates -> forces (particles, walls, gravity; clumps gather their members')
@@ -1191,24 +1298,25 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
     then act on the velocity of the same instant as the overlap, not half a step earlier,
     which is what keeps the restitution right at coarse steps. ``pairs = (P, Q, B, X)``:
     the pair book (neighbour list with each pair's history), the spare book the next
-    rebuild writes, and the chunk buffers and contact scratch of ``particle_forces``. The
-    wall history alternates between ``wall_hist``'s two buffers (swapped by the caller when
-    the step count is odd). ``WL = (hist, cand, parts, ref, shift, skin, load, impulse, near)``:
-    wall history and candidate lists, the wall chunks' scratch, loads and errors (see
-    ``wall_forces``); the positions, wall travel and skin that decide when the
-    neighbour and wall lists are rebuilt; the force on each wall group at the last step
-    (``load``), its sum times dt (``impulse``) and the spheres near walls.
+    rebuild writes, and the chunk buffers and contact scratch of ``particle_forces``.
+    ``walls = (V, V2, WX)``: the wall book (sphere-element pairs with their history, see
+    ``build_wall_book``), its spare and the wall list of ``wall_forces``. ``WL = (parts,
+    ref, shift, skin, load, impulse)``: the wall chunks' scratch, loads and errors (see
+    ``wall_forces``); the positions, wall travel and skin that decide when the neighbour
+    and wall lists are rebuilt; the force on each wall group at the last step (``load``)
+    and its sum times dt (``impulse``).
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius.
     """
     pos, vel, omg, rad, mass, mtype, body = S
-    wall_hist, wall_cand, wall_parts, ref_pos, shift, skin, load, impulse, near = WL
+    wall_parts, ref_pos, shift, skin, load, impulse = WL
     WB = (*wall_parts, load)
+    max_candidates = wall_parts[0].shape[1]
     P, Q, B, X = pairs
+    V, V2, WX = walls
     vel_est, omg_est = est
     S_est = (pos, vel_est, omg_est, rad, mass, mtype, body)
-    WH_swap = (wall_hist[2], wall_hist[3], wall_hist[0], wall_hist[1])
     n = pos.shape[0]
     n_walls = W[0].shape[0]
     has_clumps = C[0].shape[0] > 0
@@ -1244,9 +1352,13 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             slots = P[0][n]
             if X[0].shape[0] < slots:  # more slots in use: the scratch grows, with room
                 X = contact_scratch(n, slots + slots // 4 + 64)
-            build_wall_candidates(pos, rad, body, W, skin, wall_cand, near, wall_hist, ref_pos,
-                                  shift, flags)
-        odd = s % 2 == 1
+            book = build_wall_book(pos, rad, body, W, skin, max_candidates, V, V2, ref_pos,
+                                   shift, flags)
+            if flags[0] == OK:
+                V, V2 = book, V
+            used = V[2][_near_count(V[0])]
+            if WX[0].shape[1] < used:
+                WX = wall_list(used + used // 4 + 64)
         if flags[0] == OK:
             if parallel:
                 particle_forces_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags,
@@ -1254,13 +1366,11 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             else:
                 particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B)
         if n_walls > 0 and flags[0] == OK:
-            WH = WH_swap if odd else wall_hist
             if parallel:
-                wall_forces_parallel(S_est, T, W, WH, dt, wall_cand, near, WB, force, torque,
-                                     max_overlap, flags)
+                wall_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap,
+                                     flags)
             else:
-                wall_forces(S_est, T, W, WH, dt, wall_cand, near, WB, force, torque,
-                            max_overlap, flags)
+                wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags)
             for g in range(load.shape[0]):
                 for k in range(3):
                     impulse[g, k] += dt * load[g, k]
@@ -1282,8 +1392,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, grid, pa
             bad_sphere(vel, pos, body, max_speed, flags)
         if flags[0] != OK:
             flags[2] = step0 + s
-            return s, P, Q, X
-    return n_steps, P, Q, X
+            return s, (P, Q, B, X), (V, V2, WX)
+    return n_steps, (P, Q, B, X), (V, V2, WX)
 
 
 @njit(inline="always")

@@ -73,8 +73,8 @@ class Simulation:
         copies of their elements, not the objects).
     gravity : acceleration [m/s^2], a vector or a function of time returning one.
     dt : time step [s]; default 20 % of the Rayleigh time of the critical particle.
-    max_wall_contacts : contact-history slots per particle for wall elements.
-    max_wall_candidates : wall elements a particle may have within its radius plus the skin.
+    max_wall_candidates : wall elements a particle may have within its radius plus the skin
+        (a guard against a mesh far finer than the particles).
     skin : the Verlet skin as a fraction of the largest radius; the neighbour and wall lists
         are rebuilt when particles and walls together moved half of it.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
@@ -89,8 +89,7 @@ class Simulation:
                  gravity=(0.0, 0.0, -9.81), dt: float | None = None,
                  max_speed: float = 100.0, max_overlap: float = 0.1,
                  max_wall_candidates: int = 32, motion_every: int = DEFAULT_MOTION_EVERY,
-                 bounds=None, skin: float = 0.3,
-                 max_wall_contacts: int = 8, threads: int | None = None):
+                 bounds=None, skin: float = 0.3, threads: int | None = None):
         self.model = model
         self.tables = model.tables()
         self.state = state
@@ -134,7 +133,7 @@ class Simulation:
         if not 0.0 < skin <= 2.0:
             raise ConfigError(f"skin = {skin}: must be in (0, 2] (a fraction of the radius)")
         self._skin = float(skin)
-        self._setup_walls(max_wall_contacts, max_wall_candidates)
+        self._setup_walls(max_wall_candidates)
         self._setup_grid()
 
     # ------------------------------------------------------------------ set-up
@@ -156,7 +155,10 @@ class Simulation:
                  for r, k in zip(self.state.radius, self.state.material_type, strict=True)]
         return min(times) if times else np.inf
 
-    def _setup_walls(self, max_contacts: int, max_candidates: int) -> None:
+    def _setup_walls(self, max_candidates: int) -> None:
+        if not (isinstance(max_candidates, int | np.integer) and max_candidates >= 1):
+            raise ConfigError(f"max_wall_candidates = {max_candidates!r}: must be an integer "
+                              ">= 1")
         kinds, rows, types, groups = [], [], [], []
         for g, wall in enumerate(self.walls):
             if not isinstance(wall, Wall):
@@ -176,12 +178,13 @@ class Simulation:
         self._set_wall_velocities(0.0)
         n, g = self.state.n, len(self.walls)
         r_max = float(self.state.radius.max()) if n else 1.0
-        self._wall_book = (
-            (np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST)),
-             np.full((n, max_contacts), -1, np.int64), np.zeros((n, max_contacts, kernels.HIST))),
-            np.full((n, max_candidates), -1, np.int64),  # candidate elements
+        # the wall book (sphere-element pairs and their history), the spare the next
+        # rebuild writes, and the wall contacts' list (grown at the first build)
+        self._wall_books = (kernels.wall_book(n, 64), kernels.wall_book(n, 64),
+                            kernels.wall_list(64))
+        self._wall_work = (
             # the wall chunks' per-particle scratch, loads and errors (kernels.wall_forces)
-            (np.zeros((kernels.FORCE_CHUNKS, max_candidates, 9)),
+            (np.zeros((kernels.FORCE_CHUNKS, max_candidates, 10)),
              np.zeros((kernels.FORCE_CHUNKS, g, 3)),
              np.zeros((kernels.FORCE_CHUNKS, 2), np.int64)),
             # when to rebuild the neighbour and wall lists (shared by both):
@@ -190,7 +193,6 @@ class Simulation:
             self._skin * r_max,  # the skin [m]
             np.zeros((g, 3)),  # force on each wall at the last step
             np.zeros((g, 3)),  # its time integral
-            np.full(n, -1, np.int64),  # the spheres with wall candidates
         )
 
     @staticmethod
@@ -278,15 +280,11 @@ class Simulation:
         t = self.tables
         pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
                 t.rolling_model, t.rolling_damping)
-        done, book, spare, scratch = kernels.run_steps(
+        done, self._pairs, self._wall_books = kernels.run_steps(
             steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps, pair,
-            self._walls, self._wall_book, self._grid, self._pairs, self._force, self._torque,
-            self._est, self._bounds, self.max_speed, self.max_overlap, self._flags,
-            self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
-        self._pairs = (book, spare, self._pairs[2], scratch)
-        if done % 2 == 1:  # the latest histories are in the second buffers
-            w = self._wall_book[0]
-            self._wall_book = ((w[2], w[3], w[0], w[1]), *self._wall_book[1:])
+            self._walls, self._wall_work, self._wall_books, self._grid, self._pairs,
+            self._force, self._torque, self._est, self._bounds, self.max_speed,
+            self.max_overlap, self._flags, self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
         self.step += done
         if self._flags[0] != kernels.OK:
             self._raise_flag()
@@ -304,11 +302,8 @@ class Simulation:
                                   f"{self.max_overlap} of its radius; reduce dt (now "
                                   f"{self.dt:.3g} s) or the impact speed, or check that no "
                                   "particle starts inside a wall",
-            kernels.WALL_HISTORY_OVERFLOW: f"{who} touches more wall elements than "
-                                           f"max_wall_contacts = "
-                                           f"{self._wall_book[0][0].shape[1]}; raise it",
             kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
-                                   f"max_wall_candidates = {self._wall_book[1].shape[1]}; "
+                                   f"max_wall_candidates = {self._wall_work[0][0].shape[1]}; "
                                    "raise it or use a coarser mesh",
         }[code]
         raise UnstableSimulationError(f"step {step}: {what}")
@@ -329,9 +324,11 @@ class Simulation:
 
     def wall_contacts(self) -> Contacts:
         """Particle-wall contacts at the latest step; ``j`` is the wall's index."""
-        partner, data = self._wall_book[0][:2]
-        i, slot = np.nonzero(partner >= 0)
-        return Contacts(i, self._group[partner[i, slot]], data[i, slot, 6:9].copy())
+        near, _, start, elem, hist, touch = self._wall_books[0]
+        m = int(np.count_nonzero(near >= 0))
+        sphere = np.repeat(near[:m], np.diff(start[:m + 1]))
+        slot = np.nonzero(touch[:start[m]])[0]
+        return Contacts(sphere[slot], self._group[elem[slot]], hist[6:9, slot].T.copy())
 
     def coordination_number(self) -> float:
         """Mean number of particle-particle contacts per sphere."""
@@ -345,12 +342,13 @@ class Simulation:
 
     def wall_force(self, wall: int) -> np.ndarray:
         """Force [N] the particles exert on ``walls[wall]`` at the latest step."""
-        return self._wall_book[6][wall].copy()
+        return self._wall_work[4][wall].copy()
 
     def memory_bytes(self) -> int:
         """Bytes held in the arrays of the state, histories, walls and neighbour grid."""
         arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(),
-                  *self._wall_book[0], *self._wall_book[2], *self._wall_book[1:], *self._walls,
+                  *self._wall_books[0], *self._wall_books[1], *self._wall_books[2],
+                  *self._wall_work[0], *self._wall_work[1:], *self._walls,
                   *self._grid,
                   *self._pairs[0], *self._pairs[1], *self._pairs[2], *self._pairs[3],
                   self._force, self._torque, *self._est]
@@ -358,4 +356,4 @@ class Simulation:
 
     def wall_impulse(self, wall: int) -> np.ndarray:
         """Time integral [N s] of the force on ``walls[wall]`` since the start."""
-        return self._wall_book[7][wall].copy()
+        return self._wall_work[5][wall].copy()
