@@ -364,29 +364,38 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
 
 
 @njit(inline="always")
-def _pair_hits(P, X, lo, hi, law):
+def _pair_hits(P, X, lo, hi):
     """List the slots lo:hi in reach from ``ends[:, lo]`` on (hits are fewer than slots), each
-    with its spheres (``ends``), whether it touched at the last step (``was``) and its
-    history (``out`` rows 0:9; the rolling spring, rows 3:6, for epsd only, the one law
-    that has it): the contact pass then reads them in a stride-1 run;
+    with its spheres and slot (``ends``) and whether it touched at the last step (``was``);
     ``touch`` becomes ``reach``. Returns the end of the list. Branch-free: every slot is
     written at the list's end, which moves on past those in reach."""
-    _start, nbr, hist, touch, owner = P
-    reach, was, ends, out = X
+    _start, nbr, _hist, touch, owner = P
+    reach, was, ends, _out = X
     m = lo
     for q in range(lo, hi):
-        ends[0, m], ends[1, m] = owner[q], nbr[q]
+        ends[0, m], ends[1, m], ends[2, m] = owner[q], nbr[q], q
         was[m] = touch[q]
-        for k in range(3):
-            out[k, m] = hist[k, q]
-            out[6 + k, m] = hist[6 + k, q]
-        if law == ROLL_EPSD:
-            for k in range(3, 6):
-                out[k, m] = hist[k, q]
         h = reach[q]
         touch[q] = h
         m += 1 if h else 0
     return m
+
+
+@njit(inline="always")
+def _pair_history(P, X, lo, hi, law):
+    """Copy the history of the listed pairs lo:hi into their ``out`` rows 0:9 (the rolling
+    spring, rows 3:6, for epsd only, the one law that has it): the contact pass then reads
+    it in a stride-1 run."""
+    hist = P[2]
+    ends, out = X[2], X[3]
+    for a in range(lo, hi):
+        q = ends[2, a]
+        for k in range(3):
+            out[k, a] = hist[k, q]
+            out[6 + k, a] = hist[6 + k, q]
+        if law == ROLL_EPSD:
+            for k in range(3, 6):
+                out[k, a] = hist[k, q]
 
 
 @njit(forceinline=True)
@@ -474,17 +483,19 @@ def _pair_contacts_epsd(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
 @njit(inline="always")
 def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap):
     """The contacts of chunk c of the spheres: the slots in reach (``pair_reach``), listed
-    (``_pair_hits``), and their contacts (``_pair_contacts`` with the pair table's law) in
-    the contact scratch ``X = (reach, was, ends, out)``. ``ends`` and
-    ``out`` go as their rows: LLVM must otherwise check at run time that the rows of one
-    array do not overlap, and gives up (too many checks)."""
+    (``_pair_hits``) with their history (``_pair_history``), and their contacts
+    (``_pair_contacts`` with the pair table's law) in the contact scratch ``X = (reach,
+    was, ends, out)``; returns the end of the list. ``ends`` and ``out`` go as their rows:
+    LLVM must otherwise check at run time that the rows of one array do not overlap, and
+    gives up (too many checks)."""
     pos, vel, _omg, rad = S[0], S[1], S[2], S[3]
     start, nbr, _hist, _touch, owner = P
     reach, was, ends, out = X
     n = start.shape[0] - 1
     a, b = c * n // chunks, (c + 1) * n // chunks
     pair_reach(pos, vel, rad, nbr, owner, reach, dt, start[a], start[b])
-    end = _pair_hits(P, X, start[a], start[b], T[5])
+    end = _pair_hits(P, X, start[a], start[b])
+    _pair_history(P, X, start[a], end, T[5])
     o = (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9],
          out[10], out[11], out[12], out[13], out[14], out[15], out[16], out[17], out[18])
     ei, ej = ends[0], ends[1]
@@ -495,34 +506,30 @@ def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap):
         _pair_contacts_cdt(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
     else:
         _pair_contacts_epsd(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
+    return end
 
 
 @njit(inline="always")
-def add_contacts(c, chunks, P, X, law, flags, fo, to, top):
-    """Store the new histories of chunk c's contacts in the pair book and add their forces
-    into ``fo`` and torques into ``to``: each sphere i's own, and its partners j > i the
-    opposite; ``top[c]`` receives the highest sphere index written. Sphere by sphere in
-    index order, as one contact at a time would; the chunk's contacts are listed from its
-    first slot on, in slot order."""
-    start, nbr, hist, touch, _owner = P
-    out = X[3]
+def add_contacts(c, chunks, P, X, end, law, flags, fo, to, top):
+    """Store the new histories of chunk c's contacts (listed up to ``end``) in the pair book
+    and add their forces into ``fo`` and torques into ``to``: each sphere i's own, and its
+    partners j > i the opposite; ``top[c]`` receives the highest sphere index written.
+    Sphere by sphere in index order, each one's in slot order, as one contact at a time
+    would: the chunk's contacts are listed from its first slot on, in slot order."""
+    start, _nbr, hist, _touch, _owner = P
+    ends, out = X[2], X[3]
     epsd = law == ROLL_EPSD
     n = start.shape[0] - 1
     high = c * n // chunks
     a = start[c * n // chunks]  # the next contact in the list
-    for i in range(c * n // chunks, (c + 1) * n // chunks):
-        if start[i] == start[i + 1]:
-            continue
-        if flags[0] != OK:
-            break
+    while a < end and flags[0] == OK:
+        i = ends[0, a]
         f0 = f1 = f2 = t0 = t1 = t2 = 0.0
-        for q in range(start[i], start[i + 1]):
-            if not touch[q]:
-                continue
+        while True:  # sphere i's contacts
             if out[TOO_DEEP, a] != 0.0:
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 break
-            j = nbr[q]
+            j, q = ends[1, a], ends[2, a]
             for k in range(3):
                 hist[k, q] = out[k, a]
                 hist[6 + k, q] = out[6 + k, a]
@@ -541,6 +548,8 @@ def add_contacts(c, chunks, P, X, law, flags, fo, to, top):
             to[j, 2] += out[TORQUE_J + 2, a]
             high = max(high, j)
             a += 1
+            if a == end or ends[0, a] != i:
+                break
         fo[i, 0] += f0
         fo[i, 1] += f1
         fo[i, 2] += f2
@@ -566,8 +575,8 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B):
     for c in range(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
-        add_contacts(c, FORCE_CHUNKS, P, X, T[5], flags, fo, to, top)
+        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
+        add_contacts(c, FORCE_CHUNKS, P, X, end, T[5], flags, fo, to, top)
     for i in range(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
@@ -580,8 +589,8 @@ def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, 
     for c in numba.prange(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
-        add_contacts(c, FORCE_CHUNKS, P, X, T[5], flags, fo, to, top)
+        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
+        add_contacts(c, FORCE_CHUNKS, P, X, end, T[5], flags, fo, to, top)
     for i in numba.prange(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
@@ -590,9 +599,9 @@ def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, 
 def contact_scratch(n, slots):
     """The contact scratch ``X`` of ``particle_forces`` for n spheres and a pair book of
     ``slots`` slots: per slot whether in reach; for the list of those, whether each
-    touched, its spheres and its contact's results (``OUT`` rows)."""
+    touched, its spheres and slot and its contact's results (``OUT`` rows)."""
     return (np.zeros(slots, np.bool_), np.zeros(slots, np.bool_),
-            np.zeros((2, slots), np.int32), np.zeros((OUT, slots)))
+            np.zeros((3, slots), np.int32), np.zeros((OUT, slots)))
 
 
 @njit(inline="always")
