@@ -21,9 +21,10 @@ DEFAULT_RAYLEIGH_FRACTION = 0.2
 # Steps between evaluations of time-dependent gravity and wall velocities (held constant
 # at their mid-chunk value within the chunk: a midpoint rule).
 DEFAULT_MOTION_EVERY = 100
-# Below this many spheres the pair loop runs serially: starting threads every step costs
-# more than the loop (the results are the same bits either way).
-PARALLEL_MIN_SPHERES = 2000
+# Below this many spheres a step runs serially: its five parallel regions cost more than
+# they save (measured on 2 cores, settled beds: 200 spheres 0.95x on 2 threads, the 456 of
+# the repose case 0.7-1.05x, 500 1.25x, 1,000 1.4-1.56x). The same bits either way.
+PARALLEL_MIN_SPHERES = 500
 
 
 def pair_book(n: int, slots_per_sphere: int = 6) -> tuple:
