@@ -23,7 +23,7 @@ Flat arrays only, bundled in tuples so signatures stay short:
   cylinder, triangle), see ``closest_point``.
 
 Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop but a pair
-book (``_grown``) or the contact scratch growing at a rebuild. The hot passes are written so
+book, wall book or contact scratch growing at a rebuild. The hot passes are written so
 that LLVM vectorises them (see ``pair_contacts``).
 """
 
@@ -268,10 +268,26 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
     full. Valid while no sphere moves more than skin / 2; a grid of one cell larger than
     the system makes it the all-pairs oracle of the tests."""
     build_cells(pos, body, grid[0] + skin, grid[1], grid[2], grid[3])
+    k = _fill_neighbours(pos, rad, body, skin, grid, P, Q)
+    if k > Q[1].shape[0]:  # full: a larger book, filled again
+        size = k + k // 4 + pos.shape[0]
+        Q = (Q[0], np.empty(size, np.int32), np.empty((HIST, size)), np.empty(size, np.bool_),
+             np.empty(size, np.int32))
+        _fill_neighbours(pos, rad, body, skin, grid, P, Q)
+    return Q
+
+
+@njit
+def _fill_neighbours(pos, rad, body, skin, grid, P, Q):
+    """Write the pairs of ``build_neighbours`` into ``Q`` as far as it has room; returns how
+    many there are. (Growing the arrays inside the loop would make numba count references
+    at every array access in it: 6x slower.)"""
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
     start, nbr, hist, touch, owner = Q
+    old_start, old_nbr, old_hist, old_touch = P[:4]
     n = pos.shape[0]
+    room = nbr.shape[0]
     k = 0
     for i in range(n):
         start[i] = k
@@ -289,23 +305,21 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
                         reach = rad[i] + rad[j] + skin
                         if (dx * dx + dy * dy + dz * dz < reach * reach
                                 and (body[i] < 0 or body[i] != body[j])):
-                            if k == nbr.shape[0]:
-                                nbr, hist, touch, owner = _grown(nbr, hist, touch, owner,
-                                                                 k, n)
-                            nbr[k] = j
-                            owner[k] = i
-                            touch[k] = _carried(P, i, j, hist, k)
+                            if k < room:
+                                nbr[k] = j
+                                owner[k] = i
+                                touch[k] = _carried(old_start, old_nbr, old_hist, old_touch,
+                                                    i, j, hist, k)
                             k += 1
                         j = cell_next[j]
     start[n] = k
-    return start, nbr, hist, touch, owner
+    return k
 
 
 @njit(inline="always")
-def _carried(P, i, j, hist, k):
-    """Whether the pair (i, j) touched in the old book ``P``; if so its history moves to
-    slot k of the new one."""
-    start, nbr, old, touch = P[:4]
+def _carried(start, nbr, old, touch, i, j, hist, k):
+    """Whether the pair (i, j) touched in the old book (``start``, ``nbr``, history ``old``,
+    ``touch``); if so its history moves to slot k of the new one."""
     for p in range(start[i], start[i + 1]):
         if nbr[p] == j:
             if touch[p]:
@@ -314,21 +328,6 @@ def _carried(P, i, j, hist, k):
                 return True
             return False
     return False
-
-
-@njit
-def _grown(nbr, hist, touch, owner, k, n):
-    """The book's slot arrays with room for more pairs, their first k slots kept."""
-    size = 2 * nbr.shape[0] + n
-    new_nbr = np.empty(size, np.int32)
-    new_hist = np.empty((HIST, size))
-    new_touch = np.empty(size, np.bool_)
-    new_owner = np.empty(size, np.int32)
-    new_nbr[:k] = nbr[:k]
-    new_hist[:, :k] = hist[:, :k]
-    new_touch[:k] = touch[:k]
-    new_owner[:k] = owner[:k]
-    return new_nbr, new_hist, new_touch, new_owner
 
 
 @njit(inline="always")
@@ -738,45 +737,23 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
 
     Each element's bounding box is found first, so the spheres outside it (most, for a
     mesh) skip the closest-point search."""
-    near, where, start, elem, hist, touch = new
     kind, geom = W[0], W[1]  # unpacked once: each use of W[k] in a loop costs reference counts
-    n = pos.shape[0]
     box = np.empty((kind.shape[0], 6))
     for w in range(kind.shape[0]):
         box[w, 0], box[w, 1], box[w, 2], box[w, 3], box[w, 4], box[w, 5] = _bounding_box(
             kind[w], geom, w)
-    m = k = 0
-    for i in range(n):
-        if body[i] == REMOVED:
-            where[i] = -1
-            continue
-        for d in range(3):
-            ref_pos[i, d] = pos[i, d]
-        first = k
-        px, py, pz = pos[i, 0], pos[i, 1], pos[i, 2]
-        far = rad[i] + skin
-        for w in range(kind.shape[0]):
-            # the squared distance from the sphere's centre to the element's box, a lower
-            # bound of the distance to the element (0 inside the box, and for a plane)
-            ex = max(box[w, 0] - px, px - box[w, 3], 0.0)
-            ey = max(box[w, 1] - py, py - box[w, 4], 0.0)
-            ez = max(box[w, 2] - pz, pz - box[w, 5], 0.0)
-            if ex * ex + ey * ey + ez * ez > (far + 1e-9 * far) ** 2:  # a margin: the exact
-                continue  # test decides the cases near it
-            if _wall_gap(kind[w], geom, w, px, py, pz)[0] < far:
-                if k == elem.shape[0]:
-                    elem, hist, touch = _grown_wall_slots(elem, k)
-                elem[k] = w
-                k += 1
-        if k - first > max_candidates:
-            flags[0], flags[1] = WALL_OVERFLOW, i
-            return new
-        where[i] = -1
-        if k > first:
-            near[m], start[m], where[i] = i, first, m
-            m += 1
-    near[m:] = -1
-    start[m] = k
+    k = _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, new, ref_pos,
+                        flags)
+    if flags[0] != OK:
+        return new
+    if k > new[3].shape[0]:  # full: a larger book, filled again
+        size = k + k // 4 + 64
+        new = (new[0], new[1], new[2], np.empty(size, np.int64), np.empty((HIST, size)),
+               np.empty(size, np.bool_))
+        _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, new, ref_pos,
+                        flags)
+    near, where, start, elem, hist, touch = new
+    m = _near_count(near)
     _o_near, o_where, o_start, o_elem, o_hist, o_touch = old
     for s in range(m):
         was = o_where[near[s]]
@@ -796,12 +773,46 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
 
 
 @njit
-def _grown_wall_slots(elem, k):
-    """A wall book's slot arrays with room for more pairs, the first k elements kept."""
-    size = 2 * elem.shape[0] + 64
-    new_elem = np.empty(size, np.int64)
-    new_elem[:k] = elem[:k]
-    return new_elem, np.empty((HIST, size)), np.empty(size, np.bool_)
+def _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, book, ref_pos,
+                    flags):
+    """Write the spheres near walls and their candidate elements of ``build_wall_book`` into
+    ``book`` as far as it has room (elements ``box``ed); returns how many pairs there are.
+    (Growing the arrays inside the loop would make numba count references at every array
+    access in it.)"""
+    near, where, start, elem = book[0], book[1], book[2], book[3]
+    n = pos.shape[0]
+    room = elem.shape[0]
+    m = k = 0
+    for i in range(n):
+        where[i] = -1
+        if body[i] == REMOVED:
+            continue
+        for d in range(3):
+            ref_pos[i, d] = pos[i, d]
+        first = k
+        px, py, pz = pos[i, 0], pos[i, 1], pos[i, 2]
+        far = rad[i] + skin
+        for w in range(kind.shape[0]):
+            # the squared distance from the sphere's centre to the element's box, a lower
+            # bound of the distance to the element (0 inside the box, and for a plane)
+            ex = max(box[w, 0] - px, px - box[w, 3], 0.0)
+            ey = max(box[w, 1] - py, py - box[w, 4], 0.0)
+            ez = max(box[w, 2] - pz, pz - box[w, 5], 0.0)
+            if ex * ex + ey * ey + ez * ez > (far + 1e-9 * far) ** 2:  # a margin: the exact
+                continue  # test decides the cases near it
+            if _wall_gap(kind[w], geom, w, px, py, pz)[0] < far:
+                if k < room:
+                    elem[k] = w
+                k += 1
+        if k - first > max_candidates:
+            flags[0], flags[1] = WALL_OVERFLOW, i
+            return k
+        if k > first:
+            near[m], start[m], where[i] = i, first, m
+            m += 1
+    near[m:] = -1
+    start[m] = k
+    return k
 
 
 @njit(inline="always")
