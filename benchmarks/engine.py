@@ -1,7 +1,7 @@
 """Engine throughput, demcal beside LIGGGHTS, on the same cases (issue 3's benchmark).
 
-Usage: python benchmarks/engine.py [--quick] [--no-liggghts] [--steps N] [--settle N]
-[--repeat K]
+Usage: python benchmarks/engine.py [--quick | --sizes N ...] [--no-liggghts] [--steps N]
+[--settle N] [--repeat K]
 
 Cases (SN29 beans of 7.1 mm, the paper's SN29-acrylic and SN29-SN29 pair parameters,
 rolling law `cdt` on both engines, dt = 1.5e-5 s):
@@ -10,12 +10,13 @@ rolling law `cdt` on both engines, dt = 1.5e-5 s):
 - repose: about 480 beans inserted (seeded) into a 40 mm x 300 mm STL cylinder on a
   200 x 200 mm STL plate, settled 40,000 steps, the cylinder lifted at 0.1 m/s for 80,000
   steps and the pile left 40,000 more: the whole run is timed, as in the paper's test.
-``--quick``: the repose case and the 10,000 box only.
+``--quick``: the repose case and the 10,000 box only; ``--sizes``: the repose case and these
+boxes.
 
 Prints per case and engine (N: particles left at the end; both engines drop those that leave
 the domain, beans rolling off the plate): particle-steps per second, µs per particle-step, time per
 contact, memory per particle; JIT compile time; the ratio demcal/LIGGGHTS throughput at
-equal cores: demcal on 1 and 2 threads (its pair loop runs in parallel from 2,000 spheres),
+equal cores: demcal on 1 and 2 threads (its steps run in parallel from 500 spheres),
 LIGGGHTS on 1 and 2 MPI ranks; with ``--repeat K`` the engines alternate K times per case
 and core count and each engine's best run is shown (this shared VM's speed drifts by tens of
 per cent within minutes, for both engines alike). The last line reads
@@ -182,6 +183,8 @@ def jit_compile_seconds() -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="repose and 10,000 box only")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[1_000, 10_000, 100_000],
+                        help="box sizes beside the repose case")
     parser.add_argument("--no-liggghts", action="store_true", help="demcal side only")
     parser.add_argument("--steps", type=int, default=2000, help="timed steps per box")
     parser.add_argument("--settle", type=int, default=15000, help="untimed box steps first")
@@ -189,7 +192,9 @@ def main() -> None:
                         help="runs per engine, alternating; the best of each is reported "
                              "(3 on a shared machine, whose speed drifts)")
     args = parser.parse_args()
-    sizes = [10_000] if args.quick else [1_000, 10_000, 100_000]
+    if any(n < 1 for n in args.sizes):
+        parser.error(f"--sizes {args.sizes}: each must be >= 1 particle")
+    sizes = [10_000] if args.quick else args.sizes
     cases = [repose_case()] + [box_case(n, args.settle, args.steps) for n in sizes]
 
     print(f"JIT compile (fresh cache) + first steps: {jit_compile_seconds():.1f} s")
