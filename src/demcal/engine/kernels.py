@@ -22,9 +22,10 @@ Flat arrays only, bundled in tuples so signatures stay short:
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
-Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop but a pair
-book, wall book or contact scratch growing at a rebuild. The hot passes are written so
-that LLVM vectorises them (see ``pair_contacts``).
+Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop but at a
+rebuild: a pair book, wall book, contact scratch or wall list that grows, and the wall
+elements' bounding boxes. The hot passes are written so that LLVM vectorises them (see
+``pair_contacts``).
 """
 
 from __future__ import annotations
