@@ -777,7 +777,8 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
 def _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, book, ref_pos,
                     flags):
     """Write the spheres near walls and their candidate elements of ``build_wall_book`` into
-    ``book`` as far as it has room (elements ``box``ed); returns how many pairs there are.
+    ``book`` as far as it has room (``box``: the elements' bounding boxes); returns how many
+    pairs there are.
     (Growing the arrays inside the loop would make numba count references at every array
     access in it.)"""
     near, where, start, elem = book[0], book[1], book[2], book[3]
