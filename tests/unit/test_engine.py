@@ -37,9 +37,9 @@ def _forces(sim, brute):
                                     pair_book(n), pair_book(n, 1))
     buffers = tuple(np.zeros_like(a) for a in sim._pairs[2])
     kernels.particle_forces(spheres, pair, book, kernels.contact_scratch(n, book[1].size),
-                            sim.dt, force, torque, 0.5, flags, buffers)
+                            sim.dt, force, torque, 0.5, flags, buffers, True)
     assert flags[0] == kernels.OK
-    start, partners, _, touch, _ = book
+    start, partners, _, touch = book[:4]
     rows = np.repeat(np.arange(n), np.diff(start))
     pairs = {(int(rows[q]), int(partners[q])) for q in np.nonzero(touch[:start[-1]])[0]}
     return force, torque, pairs

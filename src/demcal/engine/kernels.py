@@ -8,15 +8,18 @@ Flat arrays only, bundled in tuples so signatures stay short:
 - pair tables ``T = (e_star, g_star, beta, mu_s, mu_r, rolling, eta_r)``: (n_types, n_types)
   arrays so one compilation serves every parameter set, the rolling law's id and the epsd
   dashpot ratio.
-- the pair book ``P = (start, nbr, hist, touch, owner)``: the Verlet list of partners j > i
-  of all spheres in one packed run of slots (sphere i's are ``start[i]:start[i + 1]``), and
-  per slot the pair's ``HIST`` history numbers (``hist[:, q]``), whether it touches now and
-  its sphere i. History lives in the list slot, so a step never searches for it; a rebuild
-  writes a second book, carrying the touching pairs' history over, and grows it when it is
-  full. ``HIST`` = the tangential displacement (0:3), the rolling-spring torque of ``epsd``
-  (3:6) and the last contact force on the sphere (6:9, for observers). The contact
-  scratch ``X`` (``contact_scratch``) holds a step's list of pairs in reach and their
-  results. The wall book ``V`` (``build_wall_book``) is the same for sphere-wall element
+- the pair book ``P = (start, nbr, hist, touch, owner, where)``: the Verlet list of
+  partners j > i of all spheres in one packed run of slots (sphere i's are
+  ``start[i]:start[i + 1]``), and per slot the pair's ``HIST`` history numbers
+  (``hist[:, q]``), whether it touches now, its sphere i and its place in the last step's
+  contact list. A rebuild writes a second book, carrying the touching pairs' history over,
+  and grows it when it is full. ``HIST`` = the tangential displacement (0:3), the
+  rolling-spring torque of ``epsd`` (3:6) and the last contact force on the sphere (6:9,
+  for observers). The contact scratch ``X`` (``contact_scratch``) holds a step's list of
+  pairs in reach, their results and their histories: step to step a history stays in the
+  lists (two, taking turns), each pair's found through ``where``; the book's ``hist`` is
+  written from them at a rebuild and when ``run_steps`` returns (``keep_pair_history``),
+  so that no step scatters histories into the book. The wall book ``V`` (``build_wall_book``) is the same for sphere-wall element
   pairs: the spheres near walls, their candidate elements in runs of slots, each slot's
   history and whether it touches; the wall list (``wall_list``) is its contact scratch.
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
@@ -39,11 +42,11 @@ from demcal.engine.jit import NOALIAS, njit
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HIST = 9  # numbers kept per contact
-# Rows of a contact's results in the contact scratch: its new history (the HIST rows), the
-# torque terms r_ci n x f_t (3) and the rolling torque (3) on i, the whole torque on j (3),
-# and whether the overlap is too deep (1).
-ARM_I, ROLL_I, TORQUE_J, TOO_DEEP = HIST, HIST + 3, HIST + 6, HIST + 9
-OUT = HIST + 10
+# Rows of a contact's results in the contact scratch besides its new history: the torque
+# terms r_ci n x f_t (3) and the rolling torque (3) on i, the whole torque on j (3), and
+# whether the overlap is too deep (1).
+ARM_I, ROLL_I, TORQUE_J, TOO_DEEP = 0, 3, 6, 9
+RESULTS = 10
 # Rows of a wall contact in the wall list: its overlap, unit normal, tangential history and
 # rolling spring (read, then replaced by the new ones), last normal force, and its results:
 # the force and the torque on the sphere.
@@ -273,7 +276,7 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
     if k > Q[1].shape[0]:  # full: a larger book, filled again
         size = k + k // 4 + pos.shape[0]
         Q = (Q[0], np.empty(size, np.int32), np.empty((HIST, size)), np.empty(size, np.bool_),
-             np.empty(size, np.int32))
+             np.empty(size, np.int32), np.zeros(size, np.int32))
         _fill_neighbours(pos, rad, body, skin, grid, P, Q)
     return Q
 
@@ -285,7 +288,7 @@ def _fill_neighbours(pos, rad, body, skin, grid, P, Q):
     at every array access in it: 6x slower.)"""
     cell_start, cell_next, frame = grid[1], grid[2], grid[3]
     d0, d1, d2 = int(frame[3]), int(frame[4]), int(frame[5])
-    start, nbr, hist, touch, owner = Q
+    start, nbr, hist, touch, owner = Q[:5]
     old_start, old_nbr, old_hist, old_touch = P[:4]
     n = pos.shape[0]
     room = nbr.shape[0]
@@ -366,14 +369,17 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
 @njit(inline="always")
 def _pair_hits(P, X, lo, hi):
     """List the slots lo:hi in reach from ``ends[:, lo]`` on (hits are fewer than slots), each
-    with its spheres and slot (``ends``) and whether it touched at the last step (``was``);
-    ``touch`` becomes ``reach``. Returns the end of the list. Branch-free: every slot is
-    written at the list's end, which moves on past those in reach."""
-    _start, nbr, _hist, touch, owner = P
-    reach, was, ends, _out = X
+    with its spheres, slot and place in the last step's list (``ends``) and whether it
+    touched at the last step (``was``); ``touch`` becomes ``reach`` and ``where`` the place
+    in this list. Returns the end of the list. Branch-free: every slot is written at the
+    list's end, which moves on past those in reach."""
+    touch, owner, where = P[3], P[4], P[5]
+    nbr = P[1]
+    reach, was, ends = X[0], X[1], X[2]
     m = lo
     for q in range(lo, hi):
-        ends[0, m], ends[1, m], ends[2, m] = owner[q], nbr[q], q
+        ends[0, m], ends[1, m], ends[2, m], ends[3, m] = owner[q], nbr[q], q, where[q]
+        where[q] = m
         was[m] = touch[q]
         h = reach[q]
         touch[q] = h
@@ -382,29 +388,43 @@ def _pair_hits(P, X, lo, hi):
 
 
 @njit(inline="always")
-def _pair_history(P, X, lo, hi, law):
-    """Copy the history of the listed pairs lo:hi into their ``out`` rows 0:9 (the rolling
-    spring, rows 3:6, for epsd only, the one law that has it): the contact pass then reads
-    it in a stride-1 run."""
-    hist = P[2]
-    ends, out = X[2], X[3]
+def _pair_history(P, X, lo, hi, law, fresh):
+    """Copy the history of the listed pairs lo:hi into this step's history list (the rolling
+    spring, rows 3:6, for epsd only, the one law that has it), from the last step's list, or
+    from the book when it is ``fresh`` (just built, or the first step of a run): the
+    contact pass then reads it in a stride-1 run."""
+    ends, now = X[2], X[3]
+    source, at = (P[2], ends[2]) if fresh else (X[4], ends[3])
     for a in range(lo, hi):
-        q = ends[2, a]
+        q = at[a]
         for k in range(3):
-            out[k, a] = hist[k, q]
-            out[6 + k, a] = hist[6 + k, q]
+            now[k, a] = source[k, q]
+            now[6 + k, a] = source[6 + k, q]
         if law == ROLL_EPSD:
             for k in range(3, 6):
-                out[k, a] = hist[k, q]
+                now[k, a] = source[k, q]
+
+
+@njit
+def keep_pair_history(P, X):
+    """Write the histories of the pairs listed at the last step (``X``'s last list) into the
+    pair book's slots: before a rebuild carries them, and for observers."""
+    start, _nbr, hist, touch, _owner, where = P
+    last = X[4]
+    for q in range(start[start.shape[0] - 1]):
+        if touch[q]:
+            for k in range(HIST):
+                hist[k, q] = last[k, where[q]]
 
 
 @njit(forceinline=True)
 def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
     """The contact of each pair in reach listed at k (lo <= k < hi) by ``_pair_hits``
     (spheres ``ei[k]``, ``ej[k]``, its last history in ``out`` rows 0:9): its new history
-    and force on i (``out`` rows 0:9) and its torque terms (rows ``ARM_I`` ..
-    ``TOO_DEEP``), written at k for ``add_contacts``; ``out`` is a tuple of its rows, the
-    rolling ``law`` a constant (see ``pair_contacts``).
+    and force on i (``out`` rows 0:9) and its torque terms (rows ``HIST + ARM_I`` ..
+    ``HIST + TOO_DEEP``), written at k for ``add_contacts``; ``out`` is a tuple of the
+    rows of the history list and the results, the rolling ``law`` a constant (see
+    ``pair_contacts``).
 
     No branch LLVM cannot turn into a select, and no two iterations write the same place:
     vectorised, four contacts at a time. The arithmetic is that of ``contact`` on each
@@ -454,12 +474,15 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
             out[3][a], out[4][a], out[5][a] = f[12], f[13], f[14]
         out[6][a], out[7][a], out[8][a] = f[0], f[1], f[2]
         c0, c1, c2 = _cross(nx, ny, nz, f[15], f[16], f[17])
-        out[ARM_I][a], out[ARM_I + 1][a], out[ARM_I + 2][a] = r_ci * c0, r_ci * c1, r_ci * c2
-        out[ROLL_I][a], out[ROLL_I + 1][a], out[ROLL_I + 2][a] = f[3], f[4], f[5]
-        out[TORQUE_J][a] = r_cj * c0 + f[6]
-        out[TORQUE_J + 1][a] = r_cj * c1 + f[7]
-        out[TORQUE_J + 2][a] = r_cj * c2 + f[8]
-        out[TOO_DEEP][a] = 1.0 if delta > max_overlap * min(ri, rj) else 0.0
+        out[HIST + ARM_I][a] = r_ci * c0
+        out[HIST + ARM_I + 1][a] = r_ci * c1
+        out[HIST + ARM_I + 2][a] = r_ci * c2
+        out[HIST + ROLL_I][a], out[HIST + ROLL_I + 1][a], out[HIST + ROLL_I + 2][a] = (
+            f[3], f[4], f[5])
+        out[HIST + TORQUE_J][a] = r_cj * c0 + f[6]
+        out[HIST + TORQUE_J + 1][a] = r_cj * c1 + f[7]
+        out[HIST + TORQUE_J + 2][a] = r_cj * c2 + f[8]
+        out[HIST + TOO_DEEP][a] = 1.0 if delta > max_overlap * min(ri, rj) else 0.0
 
 
 # One compiled contact pass per rolling law, the law a constant in it: with all three laws
@@ -481,23 +504,23 @@ def _pair_contacts_epsd(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
 
 
 @njit(inline="always")
-def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap):
+def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap, fresh):
     """The contacts of chunk c of the spheres: the slots in reach (``pair_reach``), listed
-    (``_pair_hits``) with their history (``_pair_history``), and their contacts
-    (``_pair_contacts`` with the pair table's law) in the contact scratch ``X = (reach,
-    was, ends, out)``; returns the end of the list. ``ends`` and ``out`` go as their rows:
-    LLVM must otherwise check at run time that the rows of one array do not overlap, and
-    gives up (too many checks)."""
+    (``_pair_hits``) with their history (``_pair_history``; ``fresh``: from the book), and
+    their contacts (``_pair_contacts`` with the pair table's law) in the contact scratch
+    ``X = (reach, was, ends, now, last, res)``; returns the end of the list. ``ends`` and
+    the lists go as their rows: LLVM must otherwise check at run time that the rows of one
+    array do not overlap, and gives up (too many checks)."""
     pos, vel, _omg, rad = S[0], S[1], S[2], S[3]
-    start, nbr, _hist, _touch, owner = P
-    reach, was, ends, out = X
+    start, nbr, owner = P[0], P[1], P[4]
+    reach, was, ends, now, _last, res = X
     n = start.shape[0] - 1
     a, b = c * n // chunks, (c + 1) * n // chunks
     pair_reach(pos, vel, rad, nbr, owner, reach, dt, start[a], start[b])
     end = _pair_hits(P, X, start[a], start[b])
-    _pair_history(P, X, start[a], end, T[5])
-    o = (out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9],
-         out[10], out[11], out[12], out[13], out[14], out[15], out[16], out[17], out[18])
+    _pair_history(P, X, start[a], end, T[5], fresh)
+    o = (now[0], now[1], now[2], now[3], now[4], now[5], now[6], now[7], now[8], res[0],
+         res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8], res[9])
     ei, ej = ends[0], ends[1]
     rolling = T[5]
     if rolling == ROLL_STANDARD:
@@ -510,15 +533,14 @@ def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap):
 
 
 @njit(inline="always")
-def add_contacts(c, chunks, P, X, end, law, flags, fo, to, top):
-    """Store the new histories of chunk c's contacts (listed up to ``end``) in the pair book
-    and add their forces into ``fo`` and torques into ``to``: each sphere i's own, and its
-    partners j > i the opposite; ``top[c]`` receives the highest sphere index written.
-    Sphere by sphere in index order, each one's in slot order, as one contact at a time
-    would: the chunk's contacts are listed from its first slot on, in slot order."""
-    start, _nbr, hist, _touch, _owner = P
-    ends, out = X[2], X[3]
-    epsd = law == ROLL_EPSD
+def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
+    """Add the forces of chunk c's contacts (listed up to ``end``) into ``fo`` and their
+    torques into ``to``: each sphere i's own, and its partners j > i the opposite;
+    ``top[c]`` receives the highest sphere index written. Sphere by sphere in index order,
+    each one's in slot order, as one contact at a time would: the chunk's contacts are
+    listed from its first slot on, in slot order."""
+    start = P[0]
+    ends, now, res = X[2], X[3], X[5]
     n = start.shape[0] - 1
     high = c * n // chunks
     a = start[c * n // chunks]  # the next contact in the list
@@ -526,26 +548,20 @@ def add_contacts(c, chunks, P, X, end, law, flags, fo, to, top):
         i = ends[0, a]
         f0 = f1 = f2 = t0 = t1 = t2 = 0.0
         while True:  # sphere i's contacts
-            if out[TOO_DEEP, a] != 0.0:
+            if res[TOO_DEEP, a] != 0.0:
                 flags[0], flags[1] = DEEP_OVERLAP, i
                 break
-            j, q = ends[1, a], ends[2, a]
-            for k in range(3):
-                hist[k, q] = out[k, a]
-                hist[6 + k, q] = out[6 + k, a]
-            if epsd:
-                for k in range(3, 6):
-                    hist[k, q] = out[k, a]
-            f0, f1, f2 = f0 + out[6, a], f1 + out[7, a], f2 + out[8, a]
-            t0 = t0 + out[ARM_I, a] + out[ROLL_I, a]
-            t1 = t1 + out[ARM_I + 1, a] + out[ROLL_I + 1, a]
-            t2 = t2 + out[ARM_I + 2, a] + out[ROLL_I + 2, a]
-            fo[j, 0] -= out[6, a]
-            fo[j, 1] -= out[7, a]
-            fo[j, 2] -= out[8, a]
-            to[j, 0] += out[TORQUE_J, a]
-            to[j, 1] += out[TORQUE_J + 1, a]
-            to[j, 2] += out[TORQUE_J + 2, a]
+            j = ends[1, a]
+            f0, f1, f2 = f0 + now[6, a], f1 + now[7, a], f2 + now[8, a]
+            t0 = t0 + res[ARM_I, a] + res[ROLL_I, a]
+            t1 = t1 + res[ARM_I + 1, a] + res[ROLL_I + 1, a]
+            t2 = t2 + res[ARM_I + 2, a] + res[ROLL_I + 2, a]
+            fo[j, 0] -= now[6, a]
+            fo[j, 1] -= now[7, a]
+            fo[j, 2] -= now[8, a]
+            to[j, 0] += res[TORQUE_J, a]
+            to[j, 1] += res[TORQUE_J + 1, a]
+            to[j, 2] += res[TORQUE_J + 2, a]
             high = max(high, j)
             a += 1
             if a == end or ends[0, a] != i:
@@ -560,8 +576,10 @@ def add_contacts(c, chunks, P, X, end, law, flags, fo, to, top):
 
 
 @njit
-def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B):
-    """Add particle-particle contact forces and torques, updating the pair book ``P``.
+def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
+    """Add particle-particle contact forces and torques, updating the pair book ``P`` and
+    the contact scratch ``X`` (the histories in its list ``now``; ``fresh``: the last ones
+    are in the book, not in the list ``last``).
 
     The spheres are cut into ``FORCE_CHUNKS`` fixed chunks (run in parallel by
     ``particle_forces_parallel``), each finding its contacts (``pair_contacts``) and adding
@@ -575,22 +593,22 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B):
     for c in range(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
-        add_contacts(c, FORCE_CHUNKS, P, X, end, T[5], flags, fo, to, top)
+        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
+        add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
     for i in range(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
 
 @njit(parallel=True)
-def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B):
+def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
     """``particle_forces`` with the chunks on parallel threads. One call site of the inlined
     chunk: with two (an if/else on c) numba 0.68 lost the writes to ``top``."""
     bf, bt, top = B
     for c in numba.prange(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
-        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap)
-        add_contacts(c, FORCE_CHUNKS, P, X, end, T[5], flags, fo, to, top)
+        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
+        add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
     for i in numba.prange(force.shape[0]):
         _sum_chunks(force, torque, B, i)
 
@@ -599,9 +617,12 @@ def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, 
 def contact_scratch(n, slots):
     """The contact scratch ``X`` of ``particle_forces`` for n spheres and a pair book of
     ``slots`` slots: per slot whether in reach; for the list of those, whether each
-    touched, its spheres and slot and its contact's results (``OUT`` rows)."""
+    touched, its spheres, slot and place in the last list, its history in this step's list
+    and the last step's (``HIST`` rows each; they swap at every step) and its contact's
+    other results (``RESULTS`` rows)."""
     return (np.zeros(slots, np.bool_), np.zeros(slots, np.bool_),
-            np.zeros((3, slots), np.int32), np.zeros((OUT, slots)))
+            np.zeros((4, slots), np.int32), np.zeros((HIST, slots)), np.zeros((HIST, slots)),
+            np.zeros((RESULTS, slots)))
 
 
 @njit(inline="always")
@@ -1349,6 +1370,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     vel_est_f, omg_est_f = vel_est.reshape(-1), omg_est.reshape(-1)
     force_f, torque_f, ref_f = force.reshape(-1), torque.reshape(-1), ref_pos.reshape(-1)
     moved = np.zeros(n)
+    fresh = True  # the pairs' histories are in the book (see ``keep_pair_history``)
+    done = n_steps
     for s in range(n_steps):
         if parallel:
             drift_parallel(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
@@ -1370,6 +1393,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
         if n_walls > 0:
             _move_walls(W, dt, shift)
         if _lists_stale(moved2, shift, skin):
+            if not fresh:
+                keep_pair_history(P, X)
+            fresh = True
             P, Q = build_neighbours(pos, rad, body, skin, grid, P, Q), P
             slots = P[0][n]
             if X[0].shape[0] < slots:  # more slots in use: the scratch grows, with room
@@ -1384,9 +1410,12 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
         if flags[0] == OK:
             if parallel:
                 particle_forces_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags,
-                                         B)
+                                         B, fresh)
             else:
-                particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B)
+                particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
+                                fresh)
+            X = (X[0], X[1], X[2], X[4], X[3], X[5])  # this step's histories become the last
+            fresh = False
         if n_walls > 0 and flags[0] == OK:
             if parallel:
                 wall_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap,
@@ -1414,8 +1443,11 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             bad_sphere(vel, pos, body, max_speed, flags)
         if flags[0] != OK:
             flags[2] = step0 + s
-            return s, (P, Q, B, X), (V, V2, WX)
-    return n_steps, (P, Q, B, X), (V, V2, WX)
+            done = s
+            break
+    if not fresh:
+        keep_pair_history(P, X)
+    return done, (P, Q, B, X), (V, V2, WX)
 
 
 @njit(inline="always")

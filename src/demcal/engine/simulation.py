@@ -29,12 +29,12 @@ PARALLEL_MIN_SPHERES = 500
 
 def pair_book(n: int, slots_per_sphere: int = 6) -> tuple:
     """An empty pair book for n spheres (``demcal.engine.kernels``): row starts, partners,
-    histories, touching flags, each slot's sphere; the rebuilds grow it when a bed needs
-    more slots."""
+    histories, touching flags, each slot's sphere and place in the last contact list; the
+    rebuilds grow it when a bed needs more slots."""
     size = slots_per_sphere * n + 64
     return (np.zeros(n + 1, dtype=np.int64), np.full(size, -1, dtype=np.int32),
             np.zeros((kernels.HIST, size)), np.zeros(size, dtype=np.bool_),
-            np.zeros(size, dtype=np.int32))
+            np.zeros(size, dtype=np.int32), np.zeros(size, dtype=np.int32))
 
 
 class UnstableSimulationError(DemcalError):
@@ -314,12 +314,12 @@ class Simulation:
 
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        start, _, _, touch, _ = self._pairs[0]
+        start, _, _, touch = self._pairs[0][:4]
         return int(touch[:start[-1]].sum())
 
     def particle_contacts(self) -> Contacts:
         """Particle-particle contacts at the latest step, each once (i < j)."""
-        start, partner, hist, touch, owner = self._pairs[0]
+        start, partner, hist, touch, owner = self._pairs[0][:5]
         slot = np.nonzero(touch[:start[-1]])[0]
         return Contacts(owner[slot].astype(np.int64), partner[slot].astype(np.int64),
                         hist[6:9, slot].T.copy())
