@@ -80,6 +80,26 @@ def test_serial_and_parallel_pair_loops_give_the_same_bits(monkeypatch):
     assert np.array_equal(runs[0], runs[1])
 
 
+@pytest.mark.parametrize("rolling", ["cdt_relative", "epsd"])
+def test_a_run_cut_into_short_calls_gives_the_same_bits(rolling):
+    """Contact histories stay in the contact lists between steps and reach the pair and wall
+    books when the compiled loop returns: a run stopped every 7 steps by an observer (and
+    its contact forces read there) is the same bits as one call, walls and springs alike."""
+    runs = []
+    for every in (None, 7):
+        sim = Simulation(model(mu_s=0.4, mu_r=0.05, rolling=rolling), random_cluster(seed=3),
+                         [floor()])
+        if every:
+            sim.add_observer(every, lambda s: (s.particle_contacts(), s.wall_contacts()))
+        sim.run(3000)
+        c, w = sim.particle_contacts(), sim.wall_contacts()
+        assert sim.contacts() > 0 and w.i.size > 0  # pairs and wall contacts both touched
+        runs.append((sim.state.position.copy(), sim.state.angular_velocity.copy(), c.force,
+                     w.force))
+    for a, b in zip(*runs, strict=True):
+        assert np.array_equal(a, b)
+
+
 def test_observers_run_on_their_interval():
     sim = wall_impact(0.5)
     seen = []

@@ -21,7 +21,9 @@ Flat arrays only, bundled in tuples so signatures stay short:
   written from them at a rebuild and when ``run_steps`` returns (``keep_pair_history``),
   so that no step scatters histories into the book. The wall book ``V`` (``build_wall_book``) is the same for sphere-wall element
   pairs: the spheres near walls, their candidate elements in runs of slots, each slot's
-  history and whether it touches; the wall list (``wall_list``) is its contact scratch.
+  history, whether it touches and its place in the last wall list; the wall list
+  (``wall_list``) is its contact scratch, whose histories stay in it step to step as the
+  pairs' do (``keep_wall_history``).
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
@@ -741,7 +743,8 @@ def wall_book(n, slots):
     """An empty wall book for n spheres with room for ``slots`` sphere-element pairs (see
     ``build_wall_book``)."""
     return (np.full(n, -1, np.int64), np.full(n, -1, np.int64), np.zeros(n + 1, np.int64),
-            np.zeros(slots, np.int64), np.zeros((HIST, slots)), np.zeros(slots, np.bool_))
+            np.zeros(slots, np.int64), np.zeros((HIST, slots)), np.zeros(slots, np.bool_),
+            np.zeros(slots, np.int64))
 
 
 @njit
@@ -749,11 +752,12 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
                     flags):
     """The wall book: per sphere, the wall elements within its radius plus ``skin``, in
     element order, a Verlet list valid while particles and walls together move less than
-    ``skin / 2``. ``new = (near, where, start, elem, hist, touch)``: the spheres that have
-    any (``near``, -1 ends it; ``where[i]``: sphere i's place in it, or -1), near sphere
-    s's pairs in the slots ``start[s]:start[s + 1]`` with their element, their ``HIST``
-    history numbers and whether they touch (kept from the ``old`` book for the pairs that
-    touched). Returns the book (larger than ``new`` when it was full; ``new`` itself, half
+    ``skin / 2``. ``new = (near, where, start, elem, hist, touch, place)``: the spheres
+    that have any (``near``, -1 ends it; ``where[i]``: sphere i's place in it, or -1), near
+    sphere s's pairs in the slots ``start[s]:start[s + 1]`` with their element, their
+    ``HIST`` history numbers and whether they touch (kept from the ``old`` book, its
+    histories written by ``keep_wall_history``, for the pairs that touched) and, from the
+    first step on, their place in the wall list. Returns the book (larger than ``new`` when it was full; ``new`` itself, half
     written, after an error in ``flags``). Records the positions of this build in
     ``ref_pos`` (for the neighbour list too).
 
@@ -771,12 +775,12 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
     if k > new[3].shape[0]:  # full: a larger book, filled again
         size = k + k // 4 + 64
         new = (new[0], new[1], new[2], np.empty(size, np.int64), np.empty((HIST, size)),
-               np.empty(size, np.bool_))
+               np.empty(size, np.bool_), np.zeros(size, np.int64))
         _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, new, ref_pos,
                         flags)
-    near, where, start, elem, hist, touch = new
+    near, where, start, elem, hist, touch, place = new
     m = _near_count(near)
-    _o_near, o_where, o_start, o_elem, o_hist, o_touch = old
+    _o_near, o_where, o_start, o_elem, o_hist, o_touch = old[:6]
     for s in range(m):
         was = o_where[near[s]]
         for q in range(start[s], start[s + 1]):
@@ -791,7 +795,23 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
                             hist[d, q] = o_hist[d, p]
                     break
     wall_shift[:] = 0.0
-    return near, where, start, elem, hist, touch
+    return near, where, start, elem, hist, touch, place
+
+
+@njit
+def keep_wall_history(V, WX):
+    """Write the histories of the wall contacts listed at the last step (the wall list's
+    last rows) into the wall book's slots: before a rebuild carries them, and for
+    observers."""
+    near, _where, start, _elem, hist, touch, place = V
+    last = WX[2]
+    for q in range(start[_near_count(near)]):
+        if touch[q]:
+            p = place[q]
+            for d in range(6):
+                hist[d, q] = last[W_SHEAR + d, p]
+            for d in range(3):
+                hist[6 + d, q] = last[W_FORCE + d, p]
 
 
 @njit
@@ -862,22 +882,25 @@ def _bounding_box(kind, g, w):
 @njit
 def wall_list(slots):
     """The wall contacts' list of ``wall_forces`` for a wall book of ``slots`` slots: per
-    contact its sphere, slot and element (3 rows) and its ``W_ROWS`` numbers."""
-    return np.zeros((3, slots), np.int64), np.zeros((W_ROWS, slots))
+    contact its sphere, slot and element (3 rows) and its ``W_ROWS`` numbers, this step's
+    and the last step's (they swap at every step)."""
+    return (np.zeros((3, slots), np.int64), np.zeros((W_ROWS, slots)),
+            np.zeros((W_ROWS, slots)))
 
 
 @njit(inline="always")
-def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap):
+def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     """Chunk c of the spheres near walls: their wall contacts listed (``_wall_hits``),
     computed (``_wall_contacts`` with the pair table's law) and added up (``_wall_sums``),
     in the wall list ``WX`` from the chunk's first slot on."""
     scratch, parts, errors = WB[0], WB[1], WB[2]
-    ends, rows = WX
+    ends, rows, last = WX
     near, start = V[0], V[2]
     m = _near_count(near)
     a, b = c * m // FORCE_CHUNKS, (c + 1) * m // FORCE_CHUNKS
     lo = start[a]
-    hi = _wall_hits(S, W, V, dt, a, b, scratch[c], ends, rows, max_overlap, errors[c])
+    hi = _wall_hits(S, W, V, dt, a, b, scratch[c], ends, rows, last, fresh, max_overlap,
+                    errors[c])
     r = (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8],
          rows[9], rows[10], rows[11], rows[12], rows[13], rows[14], rows[15], rows[16])
     rolling = T[5]
@@ -887,16 +910,17 @@ def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap):
         _wall_contacts_cdt(S, T, W, ends[0], ends[2], r, dt, lo, hi)
     else:
         _wall_contacts_epsd(S, T, W, ends[0], ends[2], r, dt, lo, hi)
-    _wall_sums(W, V, ends, rows, lo, hi, force, torque, parts[c])
+    _wall_sums(W, ends, rows, lo, hi, force, torque, parts[c])
 
 
 @njit(inline="always")
-def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, max_overlap, error):
+def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap, error):
     """List the wall contacts of the near spheres a:b (the wall book ``V``) from their first
     slot on: per sphere, the elements in reach this step (as the pair passes decide it),
-    each once (see ``_shadowed``), with the geometry and history ``_wall_contacts`` needs;
-    ``touch`` becomes whether listed. Returns the end of the list; ``error`` receives the
-    first error (code, sphere), which ends the list.
+    each once (see ``_shadowed``), with the geometry and history ``_wall_contacts`` needs
+    (from the last step's rows ``last``, or from the book when it is ``fresh``); ``touch``
+    becomes whether listed and ``place`` the place in the list. Returns the end of the
+    list; ``error`` receives the first error (code, sphere), which ends the list.
 
     A mesh is one ``group``: a sphere touching a face of it ignores its edge and vertex
     contacts there (they are the same contact seen from the neighbouring triangle), and
@@ -904,7 +928,7 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, max_overlap, error):
     """
     pos, vel, rad = S[0], S[1], S[3]
     kind, geom, wvel, _wtype, group = W
-    near, _where, start, elem, hist, touch = V
+    near, _where, start, elem, hist, touch, place = V
     error[0] = OK
     k = start[a]
     for s in range(a, b):
@@ -938,15 +962,26 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, max_overlap, error):
             rows[W_DELTA, k] = delta
             rows[W_NORMAL, k], rows[W_NORMAL + 1, k], rows[W_NORMAL + 2, k] = nx, ny, nz
             # its history from the last step, if it touched then
-            was = touch[q]
-            for d in range(6):
-                rows[W_SHEAR + d, k] = hist[d, q] if was else 0.0
-            rows[W_FN, k] = -(hist[6, q] * nx + hist[7, q] * ny + hist[8, q] * nz) if was else 0.0
+            if not touch[q]:
+                for d in range(6):
+                    rows[W_SHEAR + d, k] = 0.0
+                rows[W_FN, k] = 0.0
+            elif fresh:
+                for d in range(6):
+                    rows[W_SHEAR + d, k] = hist[d, q]
+                rows[W_FN, k] = -(hist[6, q] * nx + hist[7, q] * ny + hist[8, q] * nz)
+            else:
+                p = place[q]
+                for d in range(6):
+                    rows[W_SHEAR + d, k] = last[W_SHEAR + d, p]
+                rows[W_FN, k] = -(last[W_FORCE, p] * nx + last[W_FORCE + 1, p] * ny
+                                  + last[W_FORCE + 2, p] * nz)
             k += 1
         for q in range(start[s], start[s + 1]):
             touch[q] = False
         for e in range(first, k):
             touch[ends[1, e]] = True
+            place[ends[1, e]] = e
     return k
 
 
@@ -1001,20 +1036,15 @@ def _wall_contacts_epsd(S, T, W, ei, ew, r, dt, lo, hi):
 
 
 @njit(inline="always")
-def _wall_sums(W, V, ends, rows, lo, hi, force, torque, wall_load):
-    """Store the new histories of the listed wall contacts lo:hi in the wall book ``V`` and
-    add their forces and torques to their spheres, in list order, and their forces on the
-    walls into ``wall_load[group]`` (zeroed first)."""
+def _wall_sums(W, ends, rows, lo, hi, force, torque, wall_load):
+    """Add the forces and torques of the listed wall contacts lo:hi to their spheres, in list
+    order, and their forces on the walls into ``wall_load[group]`` (zeroed first)."""
     group = W[4]
-    hist = V[4]
     wall_load[:, :] = 0.0
     for a in range(lo, hi):
-        i, q, w = ends[0, a], ends[1, a], ends[2, a]
+        i, w = ends[0, a], ends[2, a]
         gr = group[w]
-        for d in range(6):
-            hist[d, q] = rows[W_SHEAR + d, a]
         for d in range(3):
-            hist[6 + d, q] = rows[W_FORCE + d, a]
             torque[i, d] += rows[W_TORQUE + d, a]
         for d in range(3):
             force[i, d] += rows[W_FORCE + d, a]
@@ -1022,24 +1052,25 @@ def _wall_sums(W, V, ends, rows, lo, hi, force, torque, wall_load):
 
 
 @njit
-def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags):
+def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh):
     """Add the forces of the wall elements on the spheres near them (``_wall_chunk``; the
     wall book ``V``, see ``build_wall_book``), cut into ``FORCE_CHUNKS`` fixed chunks of
     the near spheres (run in parallel by ``wall_forces_parallel``), each with its part
     ``WB = (scratch, parts, errors, load)``: their loads are summed into ``load`` (the
     force on each wall) in chunk order, and the first chunk's error is raised. ``WX``: the
-    wall list (``wall_list``). The same bits on any thread count."""
+    wall list (``wall_list``; ``fresh``: the last histories are in the book, not in its
+    last rows). The same bits on any thread count."""
     for c in range(FORCE_CHUNKS):
-        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap)
+        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
     _merge_wall_chunks(WB, flags)
 
 
 @njit(parallel=True)
-def wall_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags):
+def wall_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh):
     """``wall_forces`` with the chunks on parallel threads (a sphere's forces are written
     by its chunk only)."""
     for c in numba.prange(FORCE_CHUNKS):
-        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap)
+        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
     _merge_wall_chunks(WB, flags)
 
 
@@ -1371,6 +1402,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     force_f, torque_f, ref_f = force.reshape(-1), torque.reshape(-1), ref_pos.reshape(-1)
     moved = np.zeros(n)
     fresh = True  # the pairs' histories are in the book (see ``keep_pair_history``)
+    walls_fresh = True  # and the wall contacts' (``keep_wall_history``)
     done = n_steps
     for s in range(n_steps):
         if parallel:
@@ -1400,6 +1432,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             slots = P[0][n]
             if X[0].shape[0] < slots:  # more slots in use: the scratch grows, with room
                 X = contact_scratch(n, slots + slots // 4 + 64)
+            if not walls_fresh:
+                keep_wall_history(V, WX)
+            walls_fresh = True
             book = build_wall_book(pos, rad, body, W, skin, max_candidates, V, V2, ref_pos,
                                    shift, flags)
             if flags[0] == OK:
@@ -1419,9 +1454,12 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
         if n_walls > 0 and flags[0] == OK:
             if parallel:
                 wall_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap,
-                                     flags)
+                                     flags, walls_fresh)
             else:
-                wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags)
+                wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags,
+                            walls_fresh)
+            WX = (WX[0], WX[2], WX[1])  # this step's contacts become the last
+            walls_fresh = False
             for g in range(load.shape[0]):
                 for k in range(3):
                     impulse[g, k] += dt * load[g, k]
@@ -1447,6 +1485,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             break
     if not fresh:
         keep_pair_history(P, X)
+    if not walls_fresh:
+        keep_wall_history(V, WX)
     return done, (P, Q, B, X), (V, V2, WX)
 
 

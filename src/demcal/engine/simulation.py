@@ -326,7 +326,7 @@ class Simulation:
 
     def wall_contacts(self) -> Contacts:
         """Particle-wall contacts at the latest step; ``j`` is the wall's index."""
-        near, _, start, elem, hist, touch = self._wall_books[0]
+        near, _, start, elem, hist, touch = self._wall_books[0][:6]
         m = int(np.count_nonzero(near >= 0))
         sphere = np.repeat(near[:m], np.diff(start[:m + 1]))
         slot = np.nonzero(touch[:start[m]])[0]
