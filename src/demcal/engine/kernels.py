@@ -65,7 +65,7 @@ ROLL_EPSD = 2
 PLANE = 0  # point (0:3), unit normal to the particles' side (3:6); a half-space
 PLATE = 1  # centre (0:3), unit normal (3:6), unit in-plane axis u (6:9), half sizes (9, 10)
 CYLINDER = 2  # base centre (0:3), unit axis (3:6), radius (6), height (7); a thin open shell
-TRIANGLE = 3  # vertices a (0:3), b (3:6), c (6:9); two-sided
+TRIANGLE = 3  # vertices a (0:3), b (3:6), c (6:9), unit normal (9:12); two-sided
 GEOM = 12
 
 # ``body`` of spheres that are not clump members.
@@ -936,8 +936,11 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
         m = 0
         for q in range(start[s], start[s + 1]):
             w = elem[q]
+            far = rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt
+            if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
+                continue
             h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
-            if h >= rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt:
+            if h >= far:
                 continue
             nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
             vn = ((vel[i, 0] - wvel[w, 0]) * nx + (vel[i, 1] - wvel[w, 1]) * ny
@@ -1107,6 +1110,16 @@ def _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h):
     if kind[w] == PLANE:
         return -geom[w, 3], -geom[w, 4], -geom[w, 5]
     return (cx - pos[i, 0]) / h, (cy - pos[i, 1]) / h, (cz - pos[i, 2]) / h
+
+
+@njit(inline="always")
+def _beyond_plane(geom, w, pos, i, far):
+    """Whether sphere i's centre is ``far`` or farther from triangle w's plane, and so from
+    the triangle: most far candidates then skip the closest-point search. With a margin
+    above rounding, so that it decides as the exact distance would."""
+    d = ((pos[i, 0] - geom[w, 0]) * geom[w, 9] + (pos[i, 1] - geom[w, 1]) * geom[w, 10]
+         + (pos[i, 2] - geom[w, 2]) * geom[w, 11])
+    return abs(d) >= far * (1.0 + 1e-9)
 
 
 @njit(inline="always")

@@ -214,4 +214,8 @@ class Mesh(Wall):
         tri = self.vertices[self.faces].reshape(-1, 9)
         rows = np.zeros((tri.shape[0], kernels.GEOM))
         rows[:, :9] = tri
+        normal = np.cross(tri[:, 3:6] - tri[:, :3], tri[:, 6:9] - tri[:, :3])
+        norm = np.linalg.norm(normal, axis=1, keepdims=True)
+        # unit normals (0 for a degenerate face: the kernels then skip their plane test)
+        rows[:, 9:12] = np.divide(normal, norm, out=np.zeros_like(normal), where=norm > 0)
         return np.full(tri.shape[0], kernels.TRIANGLE, dtype=np.int64), rows
