@@ -143,6 +143,22 @@ def test_blow_up_stops_with_the_step_and_particle_named():
         sim.run(200)
 
 
+@pytest.mark.parametrize("runs", [(100,), (41,), (40, 10)])
+def test_a_sphere_too_fast_stops_the_run_at_the_step_it_became_so(runs):
+    """Free fall at g = 5 m/s / (40.5 dt) with max_speed = 5 m/s: the speed after step s
+    (from 0) is (s + 1) g dt, above 5 m/s first after step 40, which is named and not
+    counted, whether that step is inside a run, its last, or the first of the next run."""
+    state = ParticleState.spheres([[0.0, 0.0, 0.0]], RADIUS, SOY.density)
+    dt = Simulation(model(), state, [], gravity=(0, 0, 0)).dt
+    sim = Simulation(model(), state, [], gravity=(0, 0, -5.0 / (40.5 * dt)), max_speed=5.0)
+    for steps in runs[:-1]:
+        sim.run(steps)
+    with pytest.raises(UnstableSimulationError,
+                       match=r"step 40: particle 0 exceeded max_speed = 5.0 m/s"):
+        sim.run(runs[-1])
+    assert sim.step == 40
+
+
 def test_bad_wall_clump_and_run_input_meets_clear_errors():
     from demcal.engine.clumps import ClumpTemplate
     from demcal.geometry.walls import Cylinder, Mesh, Plate

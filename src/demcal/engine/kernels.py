@@ -1265,15 +1265,19 @@ def _gather_clumps(C, body, pos, force, torque, gravity):
 
 @njit(**NOALIAS)
 def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body, ref_pos,
-          moved, gravity, bounds, dt, lo, hi):
+          moved, gravity, bounds, max_speed, dt, kicked, lo, hi):
     """The first half of a step for spheres lo:hi; the (n, 3) arrays come flat (3 n). A free
     sphere gets half a kick with the last forces, drifts, gets its velocity estimate
     (``vel_est``, ``omg_est``) and its force restarts from gravity, and leaving ``bounds``
     removes it; the others' forces restart from zero (clump members get theirs from the
     clump). ``moved[i]``: a free sphere's squared distance from ``ref_pos``, else 0.
-    Branch-free, with no early exit, so that threads can take chunks of it (LLVM's cost
-    model declines to vectorise the stride-3 accesses)."""
+    ``kicked``: the last step's second half kick (``kick``) first, in the same pass; a
+    sphere that then fails kick's test stays as kicked, and their count is returned (the
+    step loop then stops: the last step failed). Branch-free, with no early exit, so that
+    threads can take chunks of it (LLVM's cost model declines to vectorise the stride-3
+    accesses)."""
     half = 0.5 * dt
+    bad = 0
     first = np.uint64(lo)
     for k in range(hi - lo):
         i = first + np.uint64(k)
@@ -1281,6 +1285,11 @@ def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, bod
         free = body[i] == FREE
         inv_m = 1.0 / mass[i]
         inv_i = inv_inertia[i]
+        if kicked:
+            fail = _kicked(vel, omg, force, torque, pos, a, free, body[i] == REMOVED, inv_m,
+                           inv_i, half, max_speed)
+            bad += 1 if fail else 0
+            free = free & (not fail)
         out = False
         d2 = 0.0
         for c in range(3):
@@ -1305,6 +1314,7 @@ def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, bod
             omg[ac] = 0.0 if gone else omg[ac]
             force[ac] = 0.0 if gone else force[ac]
         moved[i] = d2 if free else 0.0
+    return bad
 
 
 @njit(**NOALIAS)
@@ -1317,22 +1327,28 @@ def kick(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt, l
     first = np.uint64(lo)
     for k in range(hi - lo):
         i = first + np.uint64(k)
-        a = np.uint64(3) * i
-        free = body[i] == FREE
-        inv_m = 1.0 / mass[i]
-        inv_i = inv_inertia[i]
-        v2 = 0.0
-        for c in range(3):
-            ac = a + np.uint64(c)
-            v = vel[ac] + half * force[ac] * inv_m if free else vel[ac]
-            vel[ac] = v
-            omg[ac] = omg[ac] + half * torque[ac] * inv_i if free else omg[ac]
-            v2 += v * v
-        x = pos[a] + pos[a + np.uint64(1)] + pos[a + np.uint64(2)]
-        # x - x == 0 exactly when x is finite (inf - inf and nan - nan are nan)
-        ok = (v2 - v2 == 0.0) & (x - x == 0.0) & (v2 <= max_speed * max_speed)
-        bad += 1 if body[i] != REMOVED and not ok else 0
+        fail = _kicked(vel, omg, force, torque, pos, np.uint64(3) * i, body[i] == FREE,
+                       body[i] == REMOVED, 1.0 / mass[i], inv_inertia[i], half, max_speed)
+        bad += 1 if fail else 0
     return bad
+
+
+@njit(inline="always")
+def _kicked(vel, omg, force, torque, pos, a, free, removed, inv_m, inv_i, half, max_speed):
+    """The second half kick of the sphere at flat offset a, if ``free``; whether it then
+    fails: not ``removed``, with a non-finite position or velocity or a speed above
+    ``max_speed``."""
+    v2 = 0.0
+    for c in range(3):
+        ac = a + np.uint64(c)
+        v = vel[ac] + half * force[ac] * inv_m if free else vel[ac]
+        vel[ac] = v
+        omg[ac] = omg[ac] + half * torque[ac] * inv_i if free else omg[ac]
+        v2 += v * v
+    x = pos[a] + pos[a + np.uint64(1)] + pos[a + np.uint64(2)]
+    # x - x == 0 exactly when x is finite (inf - inf and nan - nan are nan)
+    ok = (v2 - v2 == 0.0) & (x - x == 0.0) & (v2 <= max_speed * max_speed)
+    return (not removed) & (not ok)
 
 
 @njit
@@ -1350,23 +1366,14 @@ def bad_sphere(vel, pos, body, max_speed, flags):
 
 @njit(parallel=True)
 def drift_parallel(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
-                   ref_pos, moved, gravity, bounds, dt):
+                   ref_pos, moved, gravity, bounds, max_speed, dt, kicked):
     """``drift`` of all spheres in ``FORCE_CHUNKS`` chunks on parallel threads."""
-    n = mass.shape[0]
-    for c in numba.prange(FORCE_CHUNKS):
-        drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
-              ref_pos, moved, gravity, bounds, dt, c * n // FORCE_CHUNKS,
-              (c + 1) * n // FORCE_CHUNKS)
-
-
-@njit(parallel=True)
-def kick_parallel(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt):
-    """``kick`` of all spheres in ``FORCE_CHUNKS`` chunks on parallel threads."""
     n = mass.shape[0]
     bad = 0
     for c in numba.prange(FORCE_CHUNKS):
-        bad += kick(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt,
-                    c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
+        bad += drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
+                     ref_pos, moved, gravity, bounds, max_speed, dt, kicked,
+                     c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
     return bad
 
 
@@ -1380,7 +1387,8 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
 
     Per step: half kick and drift (free spheres; clumps by quaternion), walls move ->
     velocity estimates -> forces (particles, walls, gravity; clumps gather their members')
-    -> half kick. Contact forces see the velocities at the new positions' time, estimated
+    -> half kick (for free spheres in the next step's ``drift`` pass, but after the last
+    step). Contact forces see the velocities at the new positions' time, estimated
     as v(t+dt/2) + a(t) dt/2 (``est`` = (vel_est, omg_est)): damping and tangential springs
     then act on the velocity of the same instant as the overlap, not half a step earlier,
     which is what keeps the restitution right at coarse steps. ``pairs = (P, Q, B, X)``:
@@ -1418,12 +1426,20 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     walls_fresh = True  # and the wall contacts' (``keep_wall_history``)
     done = n_steps
     for s in range(n_steps):
+        kicked = s > 0  # the last step's second half kick comes in this pass
         if parallel:
-            drift_parallel(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
-                           inv_inertia, body, ref_f, moved, gravity, bounds, dt)
+            bad = drift_parallel(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f,
+                                 mass, inv_inertia, body, ref_f, moved, gravity, bounds,
+                                 max_speed, dt, kicked)
         else:
-            drift(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
-                  inv_inertia, body, ref_f, moved, gravity, bounds, dt, 0, n)
+            bad = drift(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
+                        inv_inertia, body, ref_f, moved, gravity, bounds, max_speed, dt,
+                        kicked, 0, n)
+        if bad > 0:  # the last step failed
+            bad_sphere(vel, pos, body, max_speed, flags)
+            flags[2] = step0 + s - 1
+            done = s - 1
+            break
         moved2 = 0.0
         for i in range(n):
             moved2 = max(moved2, moved[i])
@@ -1484,18 +1500,16 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
                     cvel[c, k] += half * cforce[c, k] / cmass[c]
                     cmom[c, k] += half * ctorque[c, k]
             _place_members(C, body, pos, vel, omg, half, False)
-        if parallel:
-            bad = kick_parallel(vel_f, omg_f, force_f, torque_f, pos_f, mass, inv_inertia, body,
-                                max_speed, dt)
-        else:
-            bad = kick(vel_f, omg_f, force_f, torque_f, pos_f, mass, inv_inertia, body,
-                       max_speed, dt, 0, n)
-        if bad > 0:
-            bad_sphere(vel, pos, body, max_speed, flags)
         if flags[0] != OK:
             flags[2] = step0 + s
             done = s
             break
+    if n_steps > 0 and flags[0] == OK:  # the last step's second half kick
+        if kick(vel_f, omg_f, force_f, torque_f, pos_f, mass, inv_inertia, body, max_speed,
+                dt, 0, n) > 0:
+            bad_sphere(vel, pos, body, max_speed, flags)
+            flags[2] = step0 + n_steps - 1
+            done = n_steps - 1
     if not fresh:
         keep_pair_history(P, X)
     if not walls_fresh:
