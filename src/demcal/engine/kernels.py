@@ -924,17 +924,22 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
 
     A mesh is one ``group``: a sphere touching a face of it ignores its edge and vertex
     contacts there (they are the same contact seen from the neighbouring triangle), and
-    coincident edge contacts count once.
+    coincident edge contacts count once. A sphere's contacts are listed as found; only a
+    sphere with an edge or vertex contact has them sifted again (``_sift_wall_hits``).
     """
     pos, vel, rad = S[0], S[1], S[3]
-    kind, geom, wvel, _wtype, group = W
+    kind, geom, wvel, _wtype, _group = W
     near, _where, start, elem, hist, touch, place = V
     error[0] = OK
     k = start[a]
     for s in range(a, b):
         i = near[s]
         m = 0
+        first = k
+        edges = False
         for q in range(start[s], start[s + 1]):
+            was = touch[q]
+            touch[q] = False
             w = elem[q]
             far = rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt
             if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
@@ -945,27 +950,21 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
             nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
             vn = ((vel[i, 0] - wvel[w, 0]) * nx + (vel[i, 1] - wvel[w, 1]) * ny
                   + (vel[i, 2] - wvel[w, 2]) * nz)
-            if h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair passes)
-                scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
-                scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
-                scratch[m, 6], scratch[m, 7], scratch[m, 8] = nx, ny, nz
-                scratch[m, 9] = q
-                m += 1
-        first = k
-        for e in range(m):
-            if scratch[e, 5] == 0.0 and _shadowed(scratch, e, m, group):
+            if not h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair passes)
                 continue
-            delta = rad[i] - scratch[e, 4]
-            if delta > max_overlap * rad[i]:
+            delta = rad[i] - h
+            if face and delta > max_overlap * rad[i]:
                 error[0], error[1] = DEEP_OVERLAP, i
                 return k
-            q = int(scratch[e, 9])
-            nx, ny, nz = scratch[e, 6], scratch[e, 7], scratch[e, 8]
-            ends[0, k], ends[1, k], ends[2, k] = i, q, int(scratch[e, 0])
+            scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
+            scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
+            m += 1
+            edges = edges or not face
+            ends[0, k], ends[1, k], ends[2, k] = i, q, w
             rows[W_DELTA, k] = delta
             rows[W_NORMAL, k], rows[W_NORMAL + 1, k], rows[W_NORMAL + 2, k] = nx, ny, nz
             # its history from the last step, if it touched then
-            if not touch[q]:
+            if not was:
                 for d in range(6):
                     rows[W_SHEAR + d, k] = 0.0
                 rows[W_FN, k] = 0.0
@@ -979,12 +978,40 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
                     rows[W_SHEAR + d, k] = last[W_SHEAR + d, p]
                 rows[W_FN, k] = -(last[W_FORCE, p] * nx + last[W_FORCE + 1, p] * ny
                                   + last[W_FORCE + 2, p] * nz)
+            touch[q], place[q] = True, k
             k += 1
-        for q in range(start[s], start[s + 1]):
-            touch[q] = False
-        for e in range(first, k):
-            touch[ends[1, e]] = True
-            place[ends[1, e]] = e
+        if edges:
+            k = _sift_wall_hits(W, V, scratch, m, first, ends, rows, rad[i] * max_overlap,
+                                error)
+            if error[0] != OK:
+                return k
+    return k
+
+
+@njit(inline="always")
+def _sift_wall_hits(W, V, scratch, m, first, ends, rows, deepest, error):
+    """Drop from one sphere's m wall contacts, listed from ``first`` on (``scratch`` holding
+    their element, closest point, distance and whether on a face), the edge and vertex
+    contacts ``_shadowed`` names, closing the gaps; returns the new end of the list. An
+    overlap kept above ``deepest`` is an error (its place is returned)."""
+    group, touch, place = W[4], V[5], V[6]
+    k = first
+    for e in range(m):
+        a = first + e
+        if scratch[e, 5] == 0.0:
+            if _shadowed(scratch, e, m, group):
+                touch[ends[1, a]] = False
+                continue
+            if rows[W_DELTA, a] > deepest:
+                error[0], error[1] = DEEP_OVERLAP, ends[0, a]
+                return k
+        if k < a:
+            for d in range(3):
+                ends[d, k] = ends[d, a]
+            for d in range(W_FN + 1):
+                rows[d, k] = rows[d, a]
+            place[ends[1, k]] = k
+        k += 1
     return k
 
 

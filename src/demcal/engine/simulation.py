@@ -186,7 +186,7 @@ class Simulation:
         self._wall_work = (
             # the wall chunks' per-particle scratch, loads and errors (kernels.wall_forces)
             # (a load row per 64-byte line and one spare: two threads never write one line)
-            (np.zeros((kernels.FORCE_CHUNKS, max_candidates, 10)),
+            (np.zeros((kernels.FORCE_CHUNKS, max_candidates, 6)),
              np.zeros((kernels.FORCE_CHUNKS, g + 1, 8)),
              np.zeros((kernels.FORCE_CHUNKS, 2), np.int64)),
             # when to rebuild the neighbour and wall lists (shared by both):
