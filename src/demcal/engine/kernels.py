@@ -19,11 +19,11 @@ Flat arrays only, bundled in tuples so signatures stay short:
   pairs in reach, their results and their histories: step to step a history stays in the
   lists (two, taking turns), each pair's found through ``where``; the book's ``hist`` is
   written from them at a rebuild and when ``run_steps`` returns (``keep_pair_history``),
-  so that no step scatters histories into the book. The wall book ``V`` (``build_wall_book``) is the same for sphere-wall element
-  pairs: the spheres near walls, their candidate elements in runs of slots, each slot's
-  history, whether it touches and its place in the last wall list; the wall list
-  (``wall_list``) is its contact scratch, whose histories stay in it step to step as the
-  pairs' do (``keep_wall_history``).
+  so that no step scatters histories into the book. The wall book ``V``
+  (``build_wall_book``) is the same for sphere-wall element pairs: the spheres near walls,
+  their candidate elements in runs of slots, each slot's history, whether it touches and
+  its place in the last wall list; the wall list (``wall_list``) is its contact scratch,
+  whose histories stay in it step to step as the pairs' do (``keep_wall_history``).
 - walls ``W = (kind, geom, wvel, wtype, group)``: one row per wall element (plane, plate,
   cylinder, triangle), see ``closest_point``.
 
@@ -584,7 +584,7 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
     are in the book, not in the list ``last``).
 
     The spheres are cut into ``FORCE_CHUNKS`` fixed chunks (run in parallel by
-    ``particle_forces_parallel``), each finding its contacts (``pair_contacts``) and adding
+    ``pair_chunks_parallel``), each finding its contacts (``pair_contacts``) and adding
     them up (``add_contacts``): chunk 0 into ``force`` and ``torque``, chunk c > 0 into its
     own buffers of ``B = (bf, bt, top)`` (c - 1; zero on entry, left zero), added in
     chunk order over the spheres it wrote (``top[c]``: the highest) at the end; ``X`` is
@@ -602,17 +602,16 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
 
 
 @njit(parallel=True)
-def particle_forces_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
-    """``particle_forces`` with the chunks on parallel threads. One call site of the inlined
-    chunk: with two (an if/else on c) numba 0.68 lost the writes to ``top``."""
+def pair_chunks_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
+    """The chunks of ``particle_forces`` on parallel threads; ``finish_forces_parallel``
+    adds up their buffers. One call site of the inlined chunk: with two (an if/else on c)
+    numba 0.68 lost the writes to ``top``."""
     bf, bt, top = B
     for c in numba.prange(FORCE_CHUNKS):
         fo = force if c == 0 else bf[c - 1]
         to = torque if c == 0 else bt[c - 1]
         end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
         add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
-    for i in numba.prange(force.shape[0]):
-        _sum_chunks(force, torque, B, i)
 
 
 @njit
@@ -757,9 +756,9 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
     sphere s's pairs in the slots ``start[s]:start[s + 1]`` with their element, their
     ``HIST`` history numbers and whether they touch (kept from the ``old`` book, its
     histories written by ``keep_wall_history``, for the pairs that touched) and, from the
-    first step on, their place in the wall list. Returns the book (larger than ``new`` when it was full; ``new`` itself, half
-    written, after an error in ``flags``). Records the positions of this build in
-    ``ref_pos`` (for the neighbour list too).
+    first step on, their place in the wall list. Returns the book (larger than ``new``
+    when it was full; ``new`` itself, half written, after an error in ``flags``). Records
+    the positions of this build in ``ref_pos`` (for the neighbour list too).
 
     Each element's bounding box is found first, so the spheres outside it (most, for a
     mesh) skip the closest-point search."""
@@ -890,14 +889,16 @@ def wall_list(slots):
 
 @njit(inline="always")
 def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
-    """Chunk c of the spheres near walls: their wall contacts listed (``_wall_hits``),
-    computed (``_wall_contacts`` with the pair table's law) and added up (``_wall_sums``),
-    in the wall list ``WX`` from the chunk's first slot on."""
+    """The spheres near walls of chunk c of the spheres: their wall contacts listed
+    (``_wall_hits``), computed (``_wall_contacts`` with the pair table's law) and added up
+    (``_wall_sums``), in the wall list ``WX`` from the chunk's first slot on."""
     scratch, parts, errors = WB[0], WB[1], WB[2]
     ends, rows, last = WX
     near, start = V[0], V[2]
     m = _near_count(near)
-    a, b = c * m // FORCE_CHUNKS, (c + 1) * m // FORCE_CHUNKS
+    n = S[0].shape[0]
+    a = _near_from(near, m, c * n // FORCE_CHUNKS)
+    b = _near_from(near, m, (c + 1) * n // FORCE_CHUNKS)
     lo = start[a]
     hi = _wall_hits(S, W, V, dt, a, b, scratch[c], ends, rows, last, fresh, max_overlap,
                     errors[c])
@@ -1084,8 +1085,8 @@ def _wall_sums(W, ends, rows, lo, hi, force, torque, wall_load):
 @njit
 def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh):
     """Add the forces of the wall elements on the spheres near them (``_wall_chunk``; the
-    wall book ``V``, see ``build_wall_book``), cut into ``FORCE_CHUNKS`` fixed chunks of
-    the near spheres (run in parallel by ``wall_forces_parallel``), each with its part
+    wall book ``V``, see ``build_wall_book``), in ``FORCE_CHUNKS`` fixed chunks, those of
+    the spheres (run in parallel by ``finish_forces_parallel``), each with its part
     ``WB = (scratch, parts, errors, load)``: their loads are summed into ``load`` (the
     force on each wall) in chunk order, and the first chunk's error is raised. ``WX``: the
     wall list (``wall_list``; ``fresh``: the last histories are in the book, not in its
@@ -1096,12 +1097,33 @@ def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh
 
 
 @njit(parallel=True)
-def wall_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh):
-    """``wall_forces`` with the chunks on parallel threads (a sphere's forces are written
-    by its chunk only)."""
+def finish_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh,
+                           B, walls):
+    """In one parallel region, per chunk of spheres: the pair chunks' buffers ``B`` added
+    (the end of ``particle_forces``), then, if ``walls``, the chunk's wall forces
+    (``wall_forces``); a sphere's forces are written by its chunk only, in the serial
+    kernels' order."""
+    n = force.shape[0]
     for c in numba.prange(FORCE_CHUNKS):
-        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
-    _merge_wall_chunks(WB, flags)
+        for i in range(c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS):
+            _sum_chunks(force, torque, B, i)
+        if walls:
+            _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
+    if walls:
+        _merge_wall_chunks(WB, flags)
+
+
+@njit(inline="always")
+def _near_from(near, m, i):
+    """The first place in the near list (of m spheres, in index order) of a sphere >= i."""
+    lo, hi = 0, m
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if near[mid] < i:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
 
 
 @njit(inline="always")
@@ -1498,22 +1520,24 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             used = V[2][_near_count(V[0])]
             if WX[0].shape[1] < used:
                 WX = wall_list(used + used // 4 + 64)
+        walls = False
         if flags[0] == OK:
-            if parallel:
-                particle_forces_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags,
-                                         B, fresh)
+            if parallel:  # the pair chunks, then their sums with the wall forces
+                pair_chunks_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
+                                     fresh)
+                walls = n_walls > 0 and flags[0] == OK
+                finish_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap,
+                                       flags, walls_fresh, B, walls)
             else:
                 particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
                                 fresh)
+                walls = n_walls > 0 and flags[0] == OK
+                if walls:
+                    wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags,
+                                walls_fresh)
             X = (X[0], X[1], X[2], X[4], X[3], X[5])  # this step's histories become the last
             fresh = False
-        if n_walls > 0 and flags[0] == OK:
-            if parallel:
-                wall_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap,
-                                     flags, walls_fresh)
-            else:
-                wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags,
-                            walls_fresh)
+        if walls:
             WX = (WX[0], WX[2], WX[1])  # this step's contacts become the last
             walls_fresh = False
             for g in range(load.shape[0]):
