@@ -914,7 +914,7 @@ def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     _wall_sums(W, ends, rows, lo, hi, force, torque, parts[c])
 
 
-@njit(inline="always")
+@njit  # compiled once, not inlined into both wall kernels: 36 s less JIT compile
 def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap, error):
     """List the wall contacts of the near spheres a:b (the wall book ``V``) from their first
     slot on: per sphere, the elements in reach this step (as the pair passes decide it),
