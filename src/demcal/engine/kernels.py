@@ -124,7 +124,8 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
         g_n = (2.0 * SQRT_5_6 * beta * _sqrt(2.0 * e_star * sqrt_rd * m_eff)
                * (1.0 - u2 * (0.03125 + 0.0075195312 * u2)))
     else:
-        hi, lo = delta + w, max(delta - w, 0.0)
+        # (a pair in reach has delta + w > 0; max: a rounding apart, it may come out <= 0)
+        hi, lo = max(delta + w, 0.0), max(delta - w, 0.0)
         sh, sl = _sqrt(hi), _sqrt(lo)
         root_r = _sqrt(r_eff)
         f_el = 4.0 / 3.0 * e_star * root_r * (hi * hi * sh - lo * lo * sl) / (5.0 * w)
@@ -337,24 +338,30 @@ def _carried(start, nbr, old, touch, i, j, hist, k):
 
 
 @njit(inline="always")
-def _pair_geometry(pos, vel, rad, i, j, dt):
+def _pair_geometry(pos, vel, rad, i, j):
     """Pair (i, j) now: the unit normal from i to j, the overlap, sphere i's velocity
-    relative to j, the radii and whether the pair is in reach this step: a bound of the
-    normal speed first (far pairs need not be), then whether the overlap, moving at the
-    normal speed, is > 0 within dt/2."""
+    relative to j and the radii."""
     ri, rj = rad[i], rad[j]
     dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
     ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
     rsum = ri + rj
-    dist2 = dx * dx + dy * dy + dz * dz
-    reach = rsum + 0.5 * dt * (abs(ux) + abs(uy) + abs(uz))
-    dist = _sqrt(dist2)
+    dist = _sqrt(dx * dx + dy * dy + dz * dz)
     inv = 1.0 / dist
     nx, ny, nz = dx * inv, dy * inv, dz * inv
-    delta = rsum - dist
-    vn = ux * nx + uy * ny + uz * nz
-    hit = (not dist2 >= reach * reach) & (not delta + 0.5 * abs(vn) * dt <= 0.0)
-    return nx, ny, nz, delta, ux, uy, uz, ri, rj, rsum, hit
+    return nx, ny, nz, rsum - dist, ux, uy, uz, ri, rj, rsum
+
+
+@njit(inline="always")
+def _in_reach(pos, vel, rad, i, j, dt):
+    """Whether pair (i, j) is in reach this step: its overlap delta = r_i + r_j - |d|, moving
+    at the normal speed |u.d| / |d|, is > 0 within dt/2. Squared, so that neither a square
+    root nor a division is needed: |d|^2 - dt/2 |u.d| < (r_i + r_j) |d|."""
+    dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
+    ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
+    rsum = rad[i] + rad[j]
+    dist2 = dx * dx + dy * dy + dz * dz
+    gap = dist2 - 0.5 * dt * abs(ux * dx + uy * dy + uz * dz)
+    return (gap < 0.0) | (gap * gap < rsum * rsum * dist2)
 
 
 @njit(**NOALIAS)
@@ -365,7 +372,7 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
     first = np.uint64(lo)
     for k in range(hi - lo):
         q = first + np.uint64(k)
-        reach[q] = _pair_geometry(pos, vel, rad, owner[q], nbr[q], dt)[10]
+        reach[q] = _in_reach(pos, vel, rad, owner[q], nbr[q], dt)
 
 
 @njit(inline="always")
@@ -437,8 +444,7 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
     for k in range(hi - lo):
         a = first + np.uint64(k)
         i, j = ei[a], ej[a]
-        nx, ny, nz, delta, ux, uy, uz, ri, rj, rsum, _hit = _pair_geometry(pos, vel, rad, i,
-                                                                           j, dt)
+        nx, ny, nz, delta, ux, uy, uz, ri, rj, rsum = _pair_geometry(pos, vel, rad, i, j)
         r_ci = ri - 0.5 * delta
         r_cj = rj - 0.5 * delta
         # velocity of i relative to j at the contact point
@@ -914,7 +920,7 @@ def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     _wall_sums(W, ends, rows, lo, hi, force, torque, parts[c])
 
 
-@njit  # compiled once, not inlined into both wall kernels: 36 s less JIT compile
+@njit(**NOALIAS)  # compiled once, not inlined into both wall kernels: 36 s less JIT
 def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap, error):
     """List the wall contacts of the near spheres a:b (the wall book ``V``) from their first
     slot on: per sphere, the elements in reach this step (as the pair passes decide it),
@@ -943,12 +949,21 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
             touch[q] = False
             w = elem[q]
             far = rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt
-            if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
-                continue
-            h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
-            if h >= far:
-                continue
-            nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
+            if kind[w] == PLANE:  # the common case, on its own: 40 % less time for a box
+                h = ((pos[i, 0] - geom[w, 0]) * geom[w, 3] + (pos[i, 1] - geom[w, 1]) * geom[w, 4]
+                     + (pos[i, 2] - geom[w, 2]) * geom[w, 5])
+                if h >= far:
+                    continue
+                nx, ny, nz = -geom[w, 3], -geom[w, 4], -geom[w, 5]
+                cx, cy, cz = pos[i, 0] + h * nx, pos[i, 1] + h * ny, pos[i, 2] + h * nz
+                face = True
+            else:
+                if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
+                    continue
+                h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
+                if h >= far:
+                    continue
+                nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
             vn = ((vel[i, 0] - wvel[w, 0]) * nx + (vel[i, 1] - wvel[w, 1]) * ny
                   + (vel[i, 2] - wvel[w, 2]) * nz)
             if not h < rad[i] + 0.5 * abs(vn) * dt:  # in reach this step (see the pair passes)
