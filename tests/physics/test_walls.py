@@ -55,6 +55,33 @@ def test_sphere_rolls_across_mesh_edges_without_a_bump():
     assert np.allclose(sim_mesh.state.velocity, sim_plane.state.velocity, atol=1e-6)
 
 
+def test_a_tilted_triangle_pushes_along_the_analytic_normal_over_face_edge_and_vertex():
+    """Spheres pressed 1 % of R into one tilted triangle, at rest without gravity: over its
+    face (either side), just inside and just outside an edge (1 um), beyond an edge and
+    beyond a vertex, each feels one contact, the Hertz force 4/3 E* sqrt(R) delta^1.5 along
+    the line from the analytic closest point to its centre."""
+    a, b, c = np.array([0.0, 0.0, 0.0]), np.array([0.05, 0.0, 0.01]), np.array([0.0, 0.04, 0.02])
+    n = np.cross(b - a, c - a)
+    n /= np.linalg.norm(n)
+    out = -np.cross(n, b - a) / np.linalg.norm(b - a)  # in the plane, away from edge ab
+    mid, centroid = 0.5 * (a + b), (a + b + c) / 3
+    delta = 0.01 * RADIUS
+    reach = RADIUS - delta
+    # (closest point, the centre's direction from it)
+    cases = [(centroid, n), (centroid, -n), (mid - 1e-6 * out, n),
+             (mid, 1e-6 * out + reach * n), (mid, out + n), (a, 2 * a - b - c)]
+    for k, (closest, away) in enumerate(cases):  # one at a time: they would touch each other
+        away = away / np.linalg.norm(away)
+        mesh = Mesh(np.array([a, b, c]), np.array([[0, 1, 2]]), "acrylic")
+        state = ParticleState.spheres([closest + reach * away], RADIUS, SOY.density)
+        sim = Simulation(model(e=1.0), state, [mesh], gravity=(0, 0, 0))
+        sim.run(1)
+        contacts = sim.wall_contacts()
+        assert contacts.i.size == 1, k
+        hertz = 4.0 / 3.0 * sim.tables.e_star[0, 1] * np.sqrt(RADIUS) * delta ** 1.5
+        assert np.allclose(contacts.force[0], hertz * away, rtol=1e-7, atol=1e-7 * hertz), k
+
+
 def _resting(wall):
     mass = SOY.density * 4 / 3 * np.pi * RADIUS**3
     from demcal.contact.hertz_mindlin import effective_youngs

@@ -65,8 +65,10 @@ ROLL_EPSD = 2
 PLANE = 0  # point (0:3), unit normal to the particles' side (3:6); a half-space
 PLATE = 1  # centre (0:3), unit normal (3:6), unit in-plane axis u (6:9), half sizes (9, 10)
 CYLINDER = 2  # base centre (0:3), unit axis (3:6), radius (6), height (7); a thin open shell
-TRIANGLE = 3  # vertices a (0:3), b (3:6), c (6:9), unit normal (9:12); two-sided
-GEOM = 12
+TRIANGLE = 3  # vertices a (0:3), b (3:6), c (6:9), unit normal n (9:12) and the edges'
+# in-plane normals towards the inside: n x (b - a) (12:15), n x (c - b) (15:18), n x (a - c)
+# (18:21), all 0 for a degenerate face; two-sided
+GEOM = 21
 
 # ``body`` of spheres that are not clump members.
 FREE = -1
@@ -957,6 +959,16 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
                 nx, ny, nz = -geom[w, 3], -geom[w, 4], -geom[w, 5]
                 cx, cy, cz = pos[i, 0] + h * nx, pos[i, 1] + h * ny, pos[i, 2] + h * nz
                 face = True
+            elif kind[w] == TRIANGLE and _on_face(geom, w, pos, i):
+                # over the face: its plane is the closest point's (no search, no division)
+                d = _plane_height(geom, w, pos, i)
+                h = abs(d)
+                if h >= far:
+                    continue
+                up = 1.0 if d > 0.0 else -1.0  # the sphere's side
+                nx, ny, nz = -up * geom[w, 9], -up * geom[w, 10], -up * geom[w, 11]
+                cx, cy, cz = pos[i, 0] + h * nx, pos[i, 1] + h * ny, pos[i, 2] + h * nz
+                face = True
             else:
                 if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
                     continue
@@ -1177,13 +1189,32 @@ def _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h):
 
 
 @njit(inline="always")
+def _plane_height(geom, w, pos, i):
+    """Signed height of sphere i's centre above triangle w's plane (along its normal)."""
+    return ((pos[i, 0] - geom[w, 0]) * geom[w, 9] + (pos[i, 1] - geom[w, 1]) * geom[w, 10]
+            + (pos[i, 2] - geom[w, 2]) * geom[w, 11])
+
+
+@njit(inline="always")
 def _beyond_plane(geom, w, pos, i, far):
     """Whether sphere i's centre is ``far`` or farther from triangle w's plane, and so from
     the triangle: most far candidates then skip the closest-point search. With a margin
     above rounding, so that it decides as the exact distance would."""
-    d = ((pos[i, 0] - geom[w, 0]) * geom[w, 9] + (pos[i, 1] - geom[w, 1]) * geom[w, 10]
-         + (pos[i, 2] - geom[w, 2]) * geom[w, 11])
-    return abs(d) >= far * (1.0 + 1e-9)
+    return abs(_plane_height(geom, w, pos, i)) >= far * (1.0 + 1e-9)
+
+
+@njit(inline="always")
+def _on_face(geom, w, pos, i):
+    """Whether sphere i's centre projects strictly inside triangle w (on the inner side of
+    its three edges), where the closest point is the projection; never for a degenerate
+    face (its edge normals are 0). Branch-free: the common case of a sphere on a mesh."""
+    px, py, pz = pos[i, 0], pos[i, 1], pos[i, 2]
+    inside = True
+    for e in range(3):  # edge e from vertex e, with its normal in columns 12 + 3 e
+        v, m = 3 * e, 12 + 3 * e
+        inside &= ((px - geom[w, v]) * geom[w, m] + (py - geom[w, v + 1]) * geom[w, m + 1]
+                   + (pz - geom[w, v + 2]) * geom[w, m + 2]) > 0.0
+    return inside
 
 
 @njit(inline="always")

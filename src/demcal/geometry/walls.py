@@ -217,5 +217,11 @@ class Mesh(Wall):
         normal = np.cross(tri[:, 3:6] - tri[:, :3], tri[:, 6:9] - tri[:, :3])
         norm = np.linalg.norm(normal, axis=1, keepdims=True)
         # unit normals (0 for a degenerate face: the kernels then skip their plane test)
-        rows[:, 9:12] = np.divide(normal, norm, out=np.zeros_like(normal), where=norm > 0)
+        n = np.divide(normal, norm, out=np.zeros_like(normal), where=norm > 0)
+        rows[:, 9:12] = n
+        # the edges' in-plane normals towards the inside (the kernels' face test)
+        a, b, c = tri[:, :3], tri[:, 3:6], tri[:, 6:9]
+        rows[:, 12:15] = np.cross(n, b - a)
+        rows[:, 15:18] = np.cross(n, c - b)
+        rows[:, 18:21] = np.cross(n, a - c)
         return np.full(tri.shape[0], kernels.TRIANGLE, dtype=np.int64), rows
