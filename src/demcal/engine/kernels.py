@@ -667,7 +667,7 @@ def closest_point(kind, g, w, px, py, pz):
     the signed height so that a half-space pushes particles out from behind as well.
     """
     if kind == PLANE:
-        h = (px - g[w, 0]) * g[w, 3] + (py - g[w, 1]) * g[w, 4] + (pz - g[w, 2]) * g[w, 5]
+        h = _height(g, w, 3, px, py, pz)
         return px - h * g[w, 3], py - h * g[w, 4], pz - h * g[w, 5], True
     if kind == PLATE:
         rx, ry, rz = px - g[w, 0], py - g[w, 1], pz - g[w, 2]
@@ -739,7 +739,7 @@ def _wall_gap(kind, g, w, px, py, pz):
     """(distance or signed height from p to the element, closest point, on a face)."""
     cx, cy, cz, face = closest_point(kind, g, w, px, py, pz)
     if kind == PLANE:
-        h = (px - g[w, 0]) * g[w, 3] + (py - g[w, 1]) * g[w, 4] + (pz - g[w, 2]) * g[w, 5]
+        h = _height(g, w, 3, px, py, pz)
     else:
         h = _sqrt((px - cx) ** 2 + (py - cy) ** 2 + (pz - cz) ** 2)
     return h, cx, cy, cz, face
@@ -952,8 +952,7 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
             w = elem[q]
             far = rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt
             if kind[w] == PLANE:  # the common case, on its own: 40 % less time for a box
-                h = ((pos[i, 0] - geom[w, 0]) * geom[w, 3] + (pos[i, 1] - geom[w, 1]) * geom[w, 4]
-                     + (pos[i, 2] - geom[w, 2]) * geom[w, 5])
+                h = _height(geom, w, 3, pos[i, 0], pos[i, 1], pos[i, 2])
                 if h >= far:
                     continue
                 nx, ny, nz = -geom[w, 3], -geom[w, 4], -geom[w, 5]
@@ -961,7 +960,7 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
                 face = True
             elif kind[w] == TRIANGLE and _on_face(geom, w, pos, i):
                 # over the face: its plane is the closest point's (no search, no division)
-                d = _plane_height(geom, w, pos, i)
+                d = _height(geom, w, 9, pos[i, 0], pos[i, 1], pos[i, 2])
                 h = abs(d)
                 if h >= far:
                     continue
@@ -1189,10 +1188,11 @@ def _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h):
 
 
 @njit(inline="always")
-def _plane_height(geom, w, pos, i):
-    """Signed height of sphere i's centre above triangle w's plane (along its normal)."""
-    return ((pos[i, 0] - geom[w, 0]) * geom[w, 9] + (pos[i, 1] - geom[w, 1]) * geom[w, 10]
-            + (pos[i, 2] - geom[w, 2]) * geom[w, 11])
+def _height(g, w, col, px, py, pz):
+    """Signed height of p above the plane of element w: through its point ``g[w, 0:3]``,
+    with the unit normal in columns ``col:col + 3`` (3 for a plane, 9 for a triangle)."""
+    return ((px - g[w, 0]) * g[w, col] + (py - g[w, 1]) * g[w, col + 1]
+            + (pz - g[w, 2]) * g[w, col + 2])
 
 
 @njit(inline="always")
@@ -1200,7 +1200,7 @@ def _beyond_plane(geom, w, pos, i, far):
     """Whether sphere i's centre is ``far`` or farther from triangle w's plane, and so from
     the triangle: most far candidates then skip the closest-point search. With a margin
     above rounding, so that it decides as the exact distance would."""
-    return abs(_plane_height(geom, w, pos, i)) >= far * (1.0 + 1e-9)
+    return abs(_height(geom, w, 9, pos[i, 0], pos[i, 1], pos[i, 2])) >= far * (1.0 + 1e-9)
 
 
 @njit(inline="always")
