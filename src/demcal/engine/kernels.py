@@ -30,7 +30,9 @@ Flat arrays only, bundled in tuples so signatures stay short:
 Symbols as in ``demcal.contact.hertz_mindlin``. No allocation inside the step loop but at a
 rebuild: a pair book, wall book, contact scratch or wall list that grows, and the wall
 elements' bounding boxes. The hot passes are written so that LLVM vectorises them (see
-``pair_contacts``).
+``pair_contacts``), and index with unsigned integers: numba tests a signed index for < 0 at
+every access (to count it from the end), which costs the scalar loops up to half their time
+and hides the stride-1 runs from LLVM.
 """
 
 from __future__ import annotations
@@ -374,7 +376,7 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
     first = np.uint64(lo)
     for k in range(hi - lo):
         q = first + np.uint64(k)
-        reach[q] = _in_reach(pos, vel, rad, owner[q], nbr[q], dt)
+        reach[q] = _in_reach(pos, vel, rad, np.uint64(owner[q]), np.uint64(nbr[q]), dt)
 
 
 @njit(inline="always")
@@ -387,15 +389,17 @@ def _pair_hits(P, X, lo, hi):
     touch, owner, where = P[3], P[4], P[5]
     nbr = P[1]
     reach, was, ends = X[0], X[1], X[2]
-    m = lo
-    for q in range(lo, hi):
+    first = np.uint64(lo)  # unsigned indices (module docstring)
+    m = first
+    for k in range(hi - lo):
+        q = first + np.uint64(k)
         ends[0, m], ends[1, m], ends[2, m], ends[3, m] = owner[q], nbr[q], q, where[q]
         where[q] = m
         was[m] = touch[q]
         h = reach[q]
         touch[q] = h
-        m += 1 if h else 0
-    return m
+        m += np.uint64(h)
+    return np.int64(m)
 
 
 @njit(inline="always")
@@ -406,8 +410,10 @@ def _pair_history(P, X, lo, hi, law, fresh):
     contact pass then reads it in a stride-1 run."""
     ends, now = X[2], X[3]
     source, at = (P[2], ends[2]) if fresh else (X[4], ends[3])
-    for a in range(lo, hi):
-        q = at[a]
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        a = first + np.uint64(k)
+        q = np.uint64(at[a])
         for k in range(3):
             now[k, a] = source[k, q]
             now[6 + k, a] = source[6 + k, q]
@@ -445,7 +451,7 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
     first = np.uint64(lo)
     for k in range(hi - lo):
         a = first + np.uint64(k)
-        i, j = ei[a], ej[a]
+        i, j = np.uint64(ei[a]), np.uint64(ej[a])
         nx, ny, nz, delta, ux, uy, uz, ri, rj, rsum = _pair_geometry(pos, vel, rad, i, j)
         r_ci = ri - 0.5 * delta
         r_cj = rj - 0.5 * delta
@@ -553,15 +559,20 @@ def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
     ends, now, res = X[2], X[3], X[5]
     n = start.shape[0] - 1
     high = c * n // chunks
-    a = start[c * n // chunks]  # the next contact in the list
-    while a < end and flags[0] == OK:
-        i = ends[0, a]
+    a = np.uint64(start[c * n // chunks])  # the next contact in the list
+    stop = np.uint64(end)
+    one = np.uint64(1)
+    while a < stop and flags[0] == OK:
+        s = ends[0, a]
+        i = np.uint64(s)
         f0 = f1 = f2 = t0 = t1 = t2 = 0.0
         while True:  # sphere i's contacts
             if res[TOO_DEEP, a] != 0.0:
-                flags[0], flags[1] = DEEP_OVERLAP, i
+                flags[0], flags[1] = DEEP_OVERLAP, s
                 break
-            j = ends[1, a]
+            p = ends[1, a]
+            high = max(high, p)
+            j = np.uint64(p)
             f0, f1, f2 = f0 + now[6, a], f1 + now[7, a], f2 + now[8, a]
             t0 = t0 + res[ARM_I, a] + res[ROLL_I, a]
             t1 = t1 + res[ARM_I + 1, a] + res[ROLL_I + 1, a]
@@ -572,9 +583,8 @@ def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
             to[j, 0] += res[TORQUE_J, a]
             to[j, 1] += res[TORQUE_J + 1, a]
             to[j, 2] += res[TORQUE_J + 2, a]
-            high = max(high, j)
-            a += 1
-            if a == end or ends[0, a] != i:
+            a += one
+            if a == stop or ends[0, a] != s:
                 break
         fo[i, 0] += f0
         fo[i, 1] += f1
@@ -605,8 +615,7 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
         to = torque if c == 0 else bt[c - 1]
         end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
         add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
-    for i in range(force.shape[0]):
-        _sum_chunks(force, torque, B, i)
+    _sum_chunks(force, torque, B, 0, force.shape[0])
 
 
 @njit(parallel=True)
@@ -635,17 +644,20 @@ def contact_scratch(n, slots):
 
 
 @njit(inline="always")
-def _sum_chunks(force, torque, B, i):
-    """Add sphere i's shares of chunks 1.. in chunk order, leaving them zero."""
+def _sum_chunks(force, torque, B, lo, hi):
+    """Add the shares of chunks 1.. of spheres lo:hi, each sphere's in chunk order, leaving
+    them zero."""
     bf, bt, top = B
     n = force.shape[0]
     for c in range(1, FORCE_CHUNKS):
-        if c * n // FORCE_CHUNKS <= i <= top[c]:
-            for k in range(3):
-                force[i, k] += bf[c - 1, i, k]
-                torque[i, k] += bt[c - 1, i, k]
-                bf[c - 1, i, k] = 0.0
-                bt[c - 1, i, k] = 0.0
+        first = np.uint64(max(lo, c * n // FORCE_CHUNKS))
+        for k in range(max(min(hi, top[c] + 1) - np.int64(first), 0)):
+            i = first + np.uint64(k)
+            for d in range(3):
+                force[i, d] += bf[c - 1, i, d]
+                torque[i, d] += bt[c - 1, i, d]
+                bf[c - 1, i, d] = 0.0
+                bt[c - 1, i, d] = 0.0
 
 
 # ---------------------------------------------------------------- walls
@@ -940,16 +952,20 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
     kind, geom, wvel, _wtype, _group = W
     near, _where, start, elem, hist, touch, place = V
     error[0] = OK
-    k = start[a]
-    for s in range(a, b):
-        i = near[s]
+    one = np.uint64(1)  # unsigned indices (module docstring); uint64 + int64 is a float
+    k = np.uint64(start[a])
+    for t in range(b - a):
+        s = np.uint64(a) + np.uint64(t)
+        i = np.uint64(near[s])
         m = 0
         first = k
         edges = False
-        for q in range(start[s], start[s + 1]):
+        q0 = np.uint64(start[s])
+        for u in range(start[s + one] - start[s]):
+            q = q0 + np.uint64(u)
             was = touch[q]
             touch[q] = False
-            w = elem[q]
+            w = np.uint64(elem[q])
             far = rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt
             if kind[w] == PLANE:  # the common case, on its own: 40 % less time for a box
                 h = _height(geom, w, 3, pos[i, 0], pos[i, 1], pos[i, 2])
@@ -982,7 +998,7 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
             delta = rad[i] - h
             if face and delta > max_overlap * rad[i]:
                 error[0], error[1] = DEEP_OVERLAP, i
-                return k
+                return np.int64(k)
             scratch[m, 0], scratch[m, 1], scratch[m, 2], scratch[m, 3] = w, cx, cy, cz
             scratch[m, 4], scratch[m, 5] = h, 1.0 if face else 0.0
             m += 1
@@ -1000,19 +1016,19 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
                     rows[W_SHEAR + d, k] = hist[d, q]
                 rows[W_FN, k] = -(hist[6, q] * nx + hist[7, q] * ny + hist[8, q] * nz)
             else:
-                p = place[q]
+                p = np.uint64(place[q])
                 for d in range(6):
                     rows[W_SHEAR + d, k] = last[W_SHEAR + d, p]
                 rows[W_FN, k] = -(last[W_FORCE, p] * nx + last[W_FORCE + 1, p] * ny
                                   + last[W_FORCE + 2, p] * nz)
             touch[q], place[q] = True, k
-            k += 1
+            k += one
         if edges:
             k = _sift_wall_hits(W, V, scratch, m, first, ends, rows, rad[i] * max_overlap,
                                 error)
             if error[0] != OK:
-                return k
-    return k
+                return np.int64(k)
+    return np.int64(k)
 
 
 @njit(inline="always")
@@ -1024,7 +1040,7 @@ def _sift_wall_hits(W, V, scratch, m, first, ends, rows, deepest, error):
     group, touch, place = W[4], V[5], V[6]
     k = first
     for e in range(m):
-        a = first + e
+        a = first + np.uint64(e)
         if scratch[e, 5] == 0.0:
             if _shadowed(scratch, e, m, group):
                 touch[ends[1, a]] = False
@@ -1038,7 +1054,7 @@ def _sift_wall_hits(W, V, scratch, m, first, ends, rows, deepest, error):
             for d in range(W_FN + 1):
                 rows[d, k] = rows[d, a]
             place[ends[1, k]] = k
-        k += 1
+        k += np.uint64(1)
     return k
 
 
@@ -1054,7 +1070,7 @@ def _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, law):
     first = np.uint64(lo)
     for k in range(hi - lo):
         a = first + np.uint64(k)
-        i, w = ei[a], ew[a]
+        i, w = np.uint64(ei[a]), np.uint64(ew[a])
         delta, nx, ny, nz = r[W_DELTA][a], r[W_NORMAL][a], r[W_NORMAL + 1][a], r[W_NORMAL + 2][a]
         r_ci = rad[i] - delta
         oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
@@ -1098,9 +1114,11 @@ def _wall_sums(W, ends, rows, lo, hi, force, torque, wall_load):
     order, and their forces on the walls into ``wall_load[group]`` (zeroed first)."""
     group = W[4]
     wall_load[:, :] = 0.0
-    for a in range(lo, hi):
-        i, w = ends[0, a], ends[2, a]
-        gr = group[w]
+    first = np.uint64(lo)
+    for k in range(hi - lo):
+        a = first + np.uint64(k)
+        i, w = np.uint64(ends[0, a]), np.uint64(ends[2, a])
+        gr = np.uint64(group[w])
         for d in range(3):
             torque[i, d] += rows[W_TORQUE + d, a]
         for d in range(3):
@@ -1131,8 +1149,7 @@ def finish_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, f
     kernels' order."""
     n = force.shape[0]
     for c in numba.prange(FORCE_CHUNKS):
-        for i in range(c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS):
-            _sum_chunks(force, torque, B, i)
+        _sum_chunks(force, torque, B, c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
         if walls:
             _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
     if walls:
