@@ -42,7 +42,7 @@ import math
 import numba
 import numpy as np
 
-from demcal.engine.jit import NOALIAS, njit
+from demcal.engine.jit import NO_REFCOUNT, NOALIAS, njit
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HIST = 9  # numbers kept per contact
@@ -595,7 +595,20 @@ def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
     top[c] = high  # once: the chunks' entries share a cache line
 
 
-@njit
+@njit(**NO_REFCOUNT)
+def pair_chunk(c, S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
+    """Chunk c of ``particle_forces``: its contacts found and added up. Compiled once for
+    the serial and the parallel kernel, and without numba's reference counting (see
+    ``demcal.engine.jit``): inlined, its tuples of arrays cost an atomic increment and
+    decrement per array per chunk and step, which two threads fight over."""
+    bf, bt, top = B
+    fo = force if c == 0 else bf[c - 1]
+    to = torque if c == 0 else bt[c - 1]
+    end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
+    add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
+
+
+@njit(**NO_REFCOUNT)
 def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
     """Add particle-particle contact forces and torques, updating the pair book ``P`` and
     the contact scratch ``X`` (the histories in its list ``now``; ``fresh``: the last ones
@@ -609,26 +622,17 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
     the contact scratch (``contact_scratch``). The bits depend on the chunk count only:
     serial and parallel, any threads, give the same result.
     """
-    bf, bt, top = B
     for c in range(FORCE_CHUNKS):
-        fo = force if c == 0 else bf[c - 1]
-        to = torque if c == 0 else bt[c - 1]
-        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
-        add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
+        pair_chunk(c, S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
     _sum_chunks(force, torque, B, 0, force.shape[0])
 
 
 @njit(parallel=True)
 def pair_chunks_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
     """The chunks of ``particle_forces`` on parallel threads; ``finish_forces_parallel``
-    adds up their buffers. One call site of the inlined chunk: with two (an if/else on c)
-    numba 0.68 lost the writes to ``top``."""
-    bf, bt, top = B
+    adds up their buffers."""
     for c in numba.prange(FORCE_CHUNKS):
-        fo = force if c == 0 else bf[c - 1]
-        to = torque if c == 0 else bt[c - 1]
-        end = pair_contacts(c, FORCE_CHUNKS, S, T, P, X, dt, max_overlap, fresh)
-        add_contacts(c, FORCE_CHUNKS, P, X, end, flags, fo, to, top)
+        pair_chunk(c, S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
 
 
 @njit
@@ -907,11 +911,12 @@ def wall_list(slots):
             np.zeros((W_ROWS, slots)))
 
 
-@njit(inline="always")
-def _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
+@njit(**NO_REFCOUNT)
+def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     """The spheres near walls of chunk c of the spheres: their wall contacts listed
     (``_wall_hits``), computed (``_wall_contacts`` with the pair table's law) and added up
-    (``_wall_sums``), in the wall list ``WX`` from the chunk's first slot on."""
+    (``_wall_sums``), in the wall list ``WX`` from the chunk's first slot on. Compiled
+    once, without reference counting, as ``pair_chunk``."""
     scratch, parts, errors = WB[0], WB[1], WB[2]
     ends, rows, last = WX
     near, start = V[0], V[2]
@@ -1126,9 +1131,9 @@ def _wall_sums(W, ends, rows, lo, hi, force, torque, wall_load):
             wall_load[gr, d] -= rows[W_FORCE + d, a]
 
 
-@njit
+@njit(**NO_REFCOUNT)
 def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh):
-    """Add the forces of the wall elements on the spheres near them (``_wall_chunk``; the
+    """Add the forces of the wall elements on the spheres near them (``wall_chunk``; the
     wall book ``V``, see ``build_wall_book``), in ``FORCE_CHUNKS`` fixed chunks, those of
     the spheres (run in parallel by ``finish_forces_parallel``), each with its part
     ``WB = (scratch, parts, errors, load)``: their loads are summed into ``load`` (the
@@ -1136,7 +1141,7 @@ def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh
     wall list (``wall_list``; ``fresh``: the last histories are in the book, not in its
     last rows). The same bits on any thread count."""
     for c in range(FORCE_CHUNKS):
-        _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
+        wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
     _merge_wall_chunks(WB, flags)
 
 
@@ -1147,13 +1152,20 @@ def finish_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, f
     (the end of ``particle_forces``), then, if ``walls``, the chunk's wall forces
     (``wall_forces``); a sphere's forces are written by its chunk only, in the serial
     kernels' order."""
-    n = force.shape[0]
     for c in numba.prange(FORCE_CHUNKS):
-        _sum_chunks(force, torque, B, c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
-        if walls:
-            _wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
+        finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B, walls)
     if walls:
         _merge_wall_chunks(WB, flags)
+
+
+@njit(**NO_REFCOUNT)
+def finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B, walls):
+    """Chunk c of ``finish_forces_parallel`` (without reference counting, as
+    ``pair_chunk``)."""
+    n = force.shape[0]
+    _sum_chunks(force, torque, B, c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
+    if walls:
+        wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
 
 
 @njit(inline="always")
