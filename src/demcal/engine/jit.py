@@ -35,8 +35,9 @@ NOALIAS = {"noalias": True} if hasattr(cpu.CPUTargetOptions, "noalias") else {}
 # of a tuple argument of an inlined function, each view made, at every call. A kernel that
 # allocates nothing and only borrows its caller's arrays can go without (numba's ``_nrt``
 # option, as its own tests use it): the chunk kernels of the step, whose counts were ~10 %
-# of a step on a small bed (~1,400 per step), and which two threads fought over. A numba
-# without the option counts, with the same results.
+# of a step on a small bed (~1,400 per step), and which two threads fought over. numba
+# refuses to compile an allocation in such a kernel (or a parallel loop: those allocate). A
+# numba without the option counts, with the same results.
 NO_REFCOUNT = {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
 
 
