@@ -939,7 +939,7 @@ def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     _wall_sums(W, ends, rows, lo, hi, force, torque, parts[c])
 
 
-@njit(**NOALIAS)  # its own compiled function: inlined into the two wall kernels it cost 36 s of JIT
+@njit(**NOALIAS)  # compiled on its own: inlined in two wall kernels it cost 36 s of JIT
 def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap, error):
     """List the wall contacts of the near spheres a:b (the wall book ``V``) from their first
     slot on: per sphere, the elements in reach this step (as the pair passes decide it),
