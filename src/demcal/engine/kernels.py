@@ -97,6 +97,25 @@ def _cross(a0, a1, a2, b0, b1, b2):
     return a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
 
 
+@njit(inline="always")
+def _xyz(flat, i):
+    """Row i (unsigned) of an (n, 3) array read flat (``reshape(-1)``). numba multiplies a
+    2-d index by the row length it reads from the array at run time: a multiply per array
+    and index, which LLVM cannot share between arrays (their shapes may differ). Flat, 3 i
+    is one multiply, shared: 982 -> 705 instructions per four contacts in the contact pass,
+    the same bits."""
+    k = np.uint64(3) * i
+    return flat[k], flat[k + np.uint64(1)], flat[k + np.uint64(2)]
+
+
+@njit(inline="always")
+def _flat_tables(T):
+    """The pair tables' parameters read flat (see ``_xyz``): entry (a, b) at
+    a * types + b. Returns (e_star, g_star, beta, mu_s, mu_r, types)."""
+    return (T[0].reshape(-1), T[1].reshape(-1), T[2].reshape(-1), T[3].reshape(-1),
+            T[4].reshape(-1), np.uint64(T[0].shape[1]))
+
+
 @njit(forceinline=True)
 def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r_cj,
             r_eff, m_eff, i_roll, e_star, g_star, beta, mu_s, mu_r, rolling, eta_r, dt,
@@ -344,10 +363,12 @@ def _carried(start, nbr, old, touch, i, j, hist, k):
 @njit(inline="always")
 def _pair_geometry(pos, vel, rad, i, j):
     """Pair (i, j) now: the unit normal from i to j, the overlap, sphere i's velocity
-    relative to j and the radii."""
+    relative to j and the radii; ``pos`` and ``vel`` flat (``_xyz``)."""
     ri, rj = rad[i], rad[j]
-    dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-    ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
+    (xi, yi, zi), (xj, yj, zj) = _xyz(pos, i), _xyz(pos, j)
+    (ui, vi, wi), (uj, vj, wj) = _xyz(vel, i), _xyz(vel, j)
+    dx, dy, dz = xj - xi, yj - yi, zj - zi
+    ux, uy, uz = ui - uj, vi - vj, wi - wj
     rsum = ri + rj
     dist = _sqrt(dx * dx + dy * dy + dz * dz)
     inv = 1.0 / dist
@@ -359,9 +380,12 @@ def _pair_geometry(pos, vel, rad, i, j):
 def _in_reach(pos, vel, rad, i, j, dt):
     """Whether pair (i, j) is in reach this step: its overlap delta = r_i + r_j - |d|, moving
     at the normal speed |u.d| / |d|, is > 0 within dt/2. Squared, so that neither a square
-    root nor a division is needed: |d|^2 - dt/2 |u.d| < (r_i + r_j) |d|."""
-    dx, dy, dz = pos[j, 0] - pos[i, 0], pos[j, 1] - pos[i, 1], pos[j, 2] - pos[i, 2]
-    ux, uy, uz = vel[i, 0] - vel[j, 0], vel[i, 1] - vel[j, 1], vel[i, 2] - vel[j, 2]
+    root nor a division is needed: |d|^2 - dt/2 |u.d| < (r_i + r_j) |d|. ``pos`` and
+    ``vel`` flat (``_xyz``)."""
+    (xi, yi, zi), (xj, yj, zj) = _xyz(pos, i), _xyz(pos, j)
+    (ui, vi, wi), (uj, vj, wj) = _xyz(vel, i), _xyz(vel, j)
+    dx, dy, dz = xj - xi, yj - yi, zj - zi
+    ux, uy, uz = ui - uj, vi - vj, wi - wj
     rsum = rad[i] + rad[j]
     dist2 = dx * dx + dy * dy + dz * dz
     gap = dist2 - 0.5 * dt * abs(ux * dx + uy * dy + uz * dz)
@@ -373,10 +397,11 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
     """``reach[q]``: whether the pair in slot q (lo <= q < hi) of the pair book is in reach
     this step. Vectorised (q unsigned: numba then adds no test for negative indices, which
     would hide from LLVM that the slots are visited in a stride-1 run)."""
+    p, v = pos.reshape(-1), vel.reshape(-1)  # flat (``_xyz``)
     first = np.uint64(lo)
     for k in range(hi - lo):
         q = first + np.uint64(k)
-        reach[q] = _in_reach(pos, vel, rad, np.uint64(owner[q]), np.uint64(nbr[q]), dt)
+        reach[q] = _in_reach(p, v, rad, np.uint64(owner[q]), np.uint64(nbr[q]), dt)
 
 
 @njit(inline="always")
@@ -446,8 +471,10 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
     No branch LLVM cannot turn into a select, and no two iterations write the same place:
     vectorised, four contacts at a time. The arithmetic is that of ``contact`` on each
     contact alone: the results are the same bits as one contact at a time."""
-    pos, vel, omg, rad, mass, mtype, _body = S
-    e_star, g_star, beta, mu_s, mu_r, _rolling, eta_r = T
+    pos, vel, omg = S[0].reshape(-1), S[1].reshape(-1), S[2].reshape(-1)  # flat (``_xyz``)
+    rad, mass, mtype = S[3], S[4], S[5]
+    e_star, g_star, beta, mu_s, mu_r, types = _flat_tables(T)
+    eta_r = T[6]
     first = np.uint64(lo)
     for k in range(hi - lo):
         a = first + np.uint64(k)
@@ -456,8 +483,8 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
         r_ci = ri - 0.5 * delta
         r_cj = rj - 0.5 * delta
         # velocity of i relative to j at the contact point
-        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
-        oxj, oyj, ozj = omg[j, 0], omg[j, 1], omg[j, 2]
+        oxi, oyi, ozi = _xyz(omg, i)
+        oxj, oyj, ozj = _xyz(omg, j)
         a0, a1, a2 = _cross(oxi, oyi, ozi, nx, ny, nz)
         b0, b1, b2 = _cross(oxj, oyj, ozj, nx, ny, nz)
         vx = ux + r_ci * a0 + r_cj * b0
@@ -473,15 +500,15 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
         if law == ROLL_EPSD and w:
             m0, m1, m2 = out[3][a], out[4][a], out[5][a]
         fn_prev = -(out[6][a] * nx + out[7][a] * ny + out[8][a] * nz) if w else 0.0
-        ti, tj = mtype[i], mtype[j]
+        t = np.uint64(mtype[i]) * types + np.uint64(mtype[j])
         mi, mj = mass[i], mass[j]
         # rolling inertia of the pair, (I + m r^2) = 1.4 m r^2 per sphere
         ai, aj = mi * ri ** 2, mj * rj ** 2
         f = contact(
             delta, nx, ny, nz, vx, vy, vz, oxi, oyi, ozi, oxj, oyj, ozj,
             r_ci, r_cj, ri * rj / rsum, mi * mj / (mi + mj),
-            1.4 * ai * aj / (ai + aj), e_star[ti, tj], g_star[ti, tj],
-            beta[ti, tj], mu_s[ti, tj], mu_r[ti, tj], law, eta_r, dt,
+            1.4 * ai * aj / (ai + aj), e_star[t], g_star[t],
+            beta[t], mu_s[t], mu_r[t], law, eta_r, dt,
             x0, x1, x2, m0, m1, m2, fn_prev)
         # written out, not as loops over the rows: a tuple indexed by a loop variable is a
         # loop LLVM does not unroll, and only innermost loops are vectorised
@@ -1069,24 +1096,26 @@ def _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, law):
     (sphere ``ei[k]``, element ``ew[k]``): its new history, force and torque on the sphere,
     in its rows ``r`` (a tuple of the wall list's rows). Vectorised, as
     ``_pair_contacts``; the same bits as one contact at a time."""
-    _pos, vel, omg, rad, mass, mtype, _body = S
-    e_star, g_star, beta, mu_s, mu_r, _rolling, eta_r = T
-    wvel, wtype = W[2], W[3]
+    vel, omg, wvel = S[1].reshape(-1), S[2].reshape(-1), W[2].reshape(-1)  # flat (``_xyz``)
+    rad, mass, mtype, wtype = S[3], S[4], S[5], W[3]
+    e_star, g_star, beta, mu_s, mu_r, types = _flat_tables(T)
+    eta_r = T[6]
     first = np.uint64(lo)
     for k in range(hi - lo):
         a = first + np.uint64(k)
         i, w = np.uint64(ei[a]), np.uint64(ew[a])
         delta, nx, ny, nz = r[W_DELTA][a], r[W_NORMAL][a], r[W_NORMAL + 1][a], r[W_NORMAL + 2][a]
         r_ci = rad[i] - delta
-        oxi, oyi, ozi = omg[i, 0], omg[i, 1], omg[i, 2]
+        oxi, oyi, ozi = _xyz(omg, i)
         a0, a1, a2 = _cross(oxi, oyi, ozi, nx, ny, nz)
-        ti, tw = mtype[i], wtype[w]
+        vx, vy, vz = _xyz(vel, i)
+        wx, wy, wz = _xyz(wvel, w)
+        t = np.uint64(mtype[i]) * types + np.uint64(wtype[w])
         mi, ri = mass[i], rad[i]
-        f = contact(delta, nx, ny, nz, vel[i, 0] + r_ci * a0 - wvel[w, 0],
-                    vel[i, 1] + r_ci * a1 - wvel[w, 1], vel[i, 2] + r_ci * a2 - wvel[w, 2],
-                    oxi, oyi, ozi, 0.0, 0.0, 0.0, r_ci, 0.0, ri, mi, 1.4 * mi * ri ** 2,
-                    e_star[ti, tw], g_star[ti, tw], beta[ti, tw], mu_s[ti, tw], mu_r[ti, tw],
-                    law, eta_r, dt, r[W_SHEAR][a], r[W_SHEAR + 1][a], r[W_SHEAR + 2][a],
+        f = contact(delta, nx, ny, nz, vx + r_ci * a0 - wx, vy + r_ci * a1 - wy,
+                    vz + r_ci * a2 - wz, oxi, oyi, ozi, 0.0, 0.0, 0.0, r_ci, 0.0, ri, mi,
+                    1.4 * mi * ri ** 2, e_star[t], g_star[t], beta[t], mu_s[t], mu_r[t], law,
+                    eta_r, dt, r[W_SHEAR][a], r[W_SHEAR + 1][a], r[W_SHEAR + 2][a],
                     r[W_ROLL][a], r[W_ROLL + 1][a], r[W_ROLL + 2][a], r[W_FN][a])
         r[W_SHEAR][a], r[W_SHEAR + 1][a], r[W_SHEAR + 2][a] = f[9], f[10], f[11]
         if law == ROLL_EPSD:
