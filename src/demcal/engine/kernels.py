@@ -361,14 +361,20 @@ def _carried(start, nbr, old, touch, i, j, hist, k):
 
 
 @njit(inline="always")
+def _separation(pos, vel, i, j):
+    """Pair (i, j): the vector from i's centre to j's and i's velocity relative to j;
+    ``pos`` and ``vel`` flat (``_xyz``)."""
+    (xi, yi, zi), (xj, yj, zj) = _xyz(pos, i), _xyz(pos, j)
+    (ui, vi, wi), (uj, vj, wj) = _xyz(vel, i), _xyz(vel, j)
+    return xj - xi, yj - yi, zj - zi, ui - uj, vi - vj, wi - wj
+
+
+@njit(inline="always")
 def _pair_geometry(pos, vel, rad, i, j):
     """Pair (i, j) now: the unit normal from i to j, the overlap, sphere i's velocity
     relative to j and the radii; ``pos`` and ``vel`` flat (``_xyz``)."""
     ri, rj = rad[i], rad[j]
-    (xi, yi, zi), (xj, yj, zj) = _xyz(pos, i), _xyz(pos, j)
-    (ui, vi, wi), (uj, vj, wj) = _xyz(vel, i), _xyz(vel, j)
-    dx, dy, dz = xj - xi, yj - yi, zj - zi
-    ux, uy, uz = ui - uj, vi - vj, wi - wj
+    dx, dy, dz, ux, uy, uz = _separation(pos, vel, i, j)
     rsum = ri + rj
     dist = _sqrt(dx * dx + dy * dy + dz * dz)
     inv = 1.0 / dist
@@ -382,10 +388,7 @@ def _in_reach(pos, vel, rad, i, j, dt):
     at the normal speed |u.d| / |d|, is > 0 within dt/2. Squared, so that neither a square
     root nor a division is needed: |d|^2 - dt/2 |u.d| < (r_i + r_j) |d|. ``pos`` and
     ``vel`` flat (``_xyz``)."""
-    (xi, yi, zi), (xj, yj, zj) = _xyz(pos, i), _xyz(pos, j)
-    (ui, vi, wi), (uj, vj, wj) = _xyz(vel, i), _xyz(vel, j)
-    dx, dy, dz = xj - xi, yj - yi, zj - zi
-    ux, uy, uz = ui - uj, vi - vj, wi - wj
+    dx, dy, dz, ux, uy, uz = _separation(pos, vel, i, j)
     rsum = rad[i] + rad[j]
     dist2 = dx * dx + dy * dy + dz * dz
     gap = dist2 - 0.5 * dt * abs(ux * dx + uy * dy + uz * dz)
