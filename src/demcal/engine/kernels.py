@@ -1179,25 +1179,35 @@ def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh
 
 @njit(parallel=True)
 def finish_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh,
-                           B, walls):
+                           B, walls, D, then):
     """In one parallel region, per chunk of spheres: the pair chunks' buffers ``B`` added
     (the end of ``particle_forces``), then, if ``walls``, the chunk's wall forces
     (``wall_forces``); a sphere's forces are written by its chunk only, in the serial
-    kernels' order."""
+    kernels' order. ``then``: the chunk's spheres, their forces complete, go on to the next
+    step's ``drift`` (``D``, see ``_drift``; not a chunk whose walls raised an error): one
+    parallel region less per step. Returns ``drift``'s count of failed spheres."""
+    bad = 0
     for c in numba.prange(FORCE_CHUNKS):
-        finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B, walls)
+        bad += finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B,
+                            walls, D, then)
     if walls:
         _merge_wall_chunks(WB, flags)
+    return bad
 
 
 @njit(**NO_REFCOUNT)
-def finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B, walls):
+def finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B, walls, D,
+                 then):
     """Chunk c of ``finish_forces_parallel`` (without reference counting, as
-    ``pair_chunk``)."""
+    ``pair_chunk``); returns ``drift``'s count."""
     n = force.shape[0]
-    _sum_chunks(force, torque, B, c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
+    a, b = c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS
+    _sum_chunks(force, torque, B, a, b)
     if walls:
         wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
+    if then and (not walls or WB[2][c, 0] == OK):
+        return _drift(D, dt, True, a, b)
+    return 0
 
 
 @njit(inline="always")
@@ -1520,16 +1530,22 @@ def bad_sphere(vel, pos, body, max_speed, flags):
             flags[0], flags[1] = TOO_FAST, i
 
 
+@njit(inline="always")
+def _drift(D, dt, kicked, lo, hi):
+    """``drift`` of spheres lo:hi with its arrays and bounds ``D = (pos, vel, omg, vel_est,
+    omg_est, force, torque, mass, inv_inertia, body, ref_pos, moved, gravity, bounds,
+    max_speed)``, the (n, 3) arrays flat."""
+    return drift(D[0], D[1], D[2], D[3], D[4], D[5], D[6], D[7], D[8], D[9], D[10], D[11],
+                 D[12], D[13], D[14], dt, kicked, lo, hi)
+
+
 @njit(parallel=True)
-def drift_parallel(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
-                   ref_pos, moved, gravity, bounds, max_speed, dt, kicked):
+def drift_parallel(D, dt, kicked):
     """``drift`` of all spheres in ``FORCE_CHUNKS`` chunks on parallel threads."""
-    n = mass.shape[0]
+    n = D[7].shape[0]
     bad = 0
     for c in numba.prange(FORCE_CHUNKS):
-        bad += drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body,
-                     ref_pos, moved, gravity, bounds, max_speed, dt, kicked,
-                     c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
+        bad += _drift(D, dt, kicked, c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS)
     return bad
 
 
@@ -1578,19 +1594,21 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     vel_est_f, omg_est_f = vel_est.reshape(-1), omg_est.reshape(-1)
     force_f, torque_f, ref_f = force.reshape(-1), torque.reshape(-1), ref_pos.reshape(-1)
     moved = np.zeros(n)
+    D = (pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass, inv_inertia, body,
+         ref_f, moved, gravity, bounds, max_speed)
+    drifted = -1  # the count of a drift done with the last step's forces (fused), or -1
     fresh = True  # the pairs' histories are in the book (see ``keep_pair_history``)
     walls_fresh = True  # and the wall contacts' (``keep_wall_history``)
     done = n_steps
     for s in range(n_steps):
         kicked = s > 0  # the last step's second half kick comes in this pass
-        if parallel:
-            bad = drift_parallel(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f,
-                                 mass, inv_inertia, body, ref_f, moved, gravity, bounds,
-                                 max_speed, dt, kicked)
+        if drifted >= 0:  # done in the last step's finishing region
+            bad = drifted
+        elif parallel:
+            bad = drift_parallel(D, dt, kicked)
         else:
-            bad = drift(pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass,
-                        inv_inertia, body, ref_f, moved, gravity, bounds, max_speed, dt,
-                        kicked, 0, n)
+            bad = _drift(D, dt, kicked, 0, n)
+        drifted = -1
         if bad > 0:  # the last step failed
             bad_sphere(vel, pos, body, max_speed, flags)
             flags[2] = step0 + s - 1
@@ -1633,8 +1651,12 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
                 pair_chunks_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
                                      fresh)
                 walls = n_walls > 0 and flags[0] == OK
-                finish_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap,
-                                       flags, walls_fresh, B, walls)
+                # without clumps (whose members' forces are gathered first), the spheres go on
+                # to the next step's drift in the same region
+                then = not has_clumps and s + 1 < n_steps and flags[0] == OK
+                bad = finish_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque,
+                                             max_overlap, flags, walls_fresh, B, walls, D, then)
+                drifted = bad if then else -1
             else:
                 particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
                                 fresh)
