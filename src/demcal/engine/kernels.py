@@ -1574,7 +1574,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     and its sum times dt (``impulse``).
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
-    overlap above ``max_overlap`` times the particle radius.
+    overlap above ``max_overlap`` times the particle radius (on parallel threads the
+    spheres of other chunks may then have begun the next step, as a failed kick leaves the
+    others drifted).
     """
     pos, vel, omg, rad, mass, mtype, body = S
     wall_parts, ref_pos, shift, skin, load, impulse = WL
