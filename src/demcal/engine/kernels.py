@@ -1598,19 +1598,15 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     moved = np.zeros(n)
     D = (pos_f, vel_f, omg_f, vel_est_f, omg_est_f, force_f, torque_f, mass, inv_inertia, body,
          ref_f, moved, gravity, bounds, max_speed)
-    drifted = -1  # the count of a drift done with the last step's forces (fused), or -1
+    drifted = False  # this step's drift already done in the last step's finishing region
     fresh = True  # the pairs' histories are in the book (see ``keep_pair_history``)
     walls_fresh = True  # and the wall contacts' (``keep_wall_history``)
     done = n_steps
     for s in range(n_steps):
         kicked = s > 0  # the last step's second half kick comes in this pass
-        if drifted >= 0:  # done in the last step's finishing region
-            bad = drifted
-        elif parallel:
-            bad = drift_parallel(D, dt, kicked)
-        else:
-            bad = _drift(D, dt, kicked, 0, n)
-        drifted = -1
+        if not drifted:  # else ``bad`` is that drift's count
+            bad = drift_parallel(D, dt, kicked) if parallel else _drift(D, dt, kicked, 0, n)
+        drifted = False
         if bad > 0:  # the last step failed
             bad_sphere(vel, pos, body, max_speed, flags)
             flags[2] = step0 + s - 1
@@ -1658,7 +1654,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
                 then = not has_clumps and s + 1 < n_steps and flags[0] == OK
                 bad = finish_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque,
                                              max_overlap, flags, walls_fresh, B, walls, D, then)
-                drifted = bad if then else -1
+                drifted = then
             else:
                 particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
                                 fresh)
