@@ -80,6 +80,52 @@ def test_serial_and_parallel_pair_loops_give_the_same_bits(monkeypatch):
     assert np.array_equal(runs[0], runs[1])
 
 
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two threads")
+@pytest.mark.parametrize("floor_speed", [0.0, 0.01])
+def test_a_team_of_threads_and_two_regions_per_step_give_the_serial_bits(monkeypatch,
+                                                                         floor_speed):
+    """On two threads, spheres only with walls still run as a team over the steps between
+    list rebuilds (``kernels.team_steps``); a moving wall takes the two parallel regions per
+    step. Both, cut into calls of 149 steps, give the serial run's bits, wall loads too."""
+    from demcal.engine import simulation
+
+    monkeypatch.setattr(simulation, "PARALLEL_MIN_SPHERES", 1)
+    runs = []
+    for threads in (1, 2):
+        wall = Plane((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), "acrylic",
+                     velocity=(0.0, 0.0, floor_speed))
+        sim = Simulation(model(mu_s=0.4, mu_r=0.05, rolling="cdt_relative"),
+                         random_cluster(seed=7), [wall], threads=threads)
+        for _ in range(20):
+            sim.run(149)
+        runs.append((sim.state.position.copy(), sim.state.angular_velocity.copy(),
+                     sim.wall_contacts().force, sim.wall_force(0).copy(),
+                     sim.wall_impulse(0).copy()))
+    assert runs[0][2].size > 0  # the floor was touched
+    for a, b in zip(*runs, strict=True):
+        assert np.array_equal(a, b)
+
+
+@pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="needs two threads")
+def test_a_sphere_too_fast_on_two_threads_stops_the_run_as_on_one(monkeypatch):
+    """64 spheres falling freely under a huge gravity: the team of threads stops at the step
+    and names the sphere that the serial loop names."""
+    from demcal.engine import simulation
+
+    monkeypatch.setattr(simulation, "PARALLEL_MIN_SPHERES", 1)
+    messages = []
+    for threads in (1, 2):
+        state = random_cluster(seed=2)
+        dt = Simulation(model(), state, [], gravity=(0, 0, 0)).dt
+        sim = Simulation(model(), state, [floor()], gravity=(0, 0, -5.0 / (40.5 * dt)),
+                         max_speed=5.0, threads=threads)
+        with pytest.raises(UnstableSimulationError) as err:
+            sim.run(100)
+        messages.append((str(err.value), sim.step))
+    assert messages[0] == messages[1]
+    assert "exceeded max_speed = 5.0 m/s" in messages[0][0]
+
+
 @pytest.mark.parametrize("rolling", ["cdt_relative", "epsd"])
 def test_a_run_cut_into_short_calls_gives_the_same_bits(rolling):
     """Contact histories stay in the contact lists between steps and reach the pair and wall

@@ -43,6 +43,7 @@ import numba
 import numpy as np
 
 from demcal.engine.jit import NO_REFCOUNT, NOALIAS, njit
+from demcal.engine.team import SYNC_SIZE, barrier, join
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 HIST = 9  # numbers kept per contact
@@ -1549,9 +1550,91 @@ def drift_parallel(D, dt, kicked):
     return bad
 
 
+@njit(**NO_REFCOUNT)
+def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt,
+                force, torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift, skin,
+                impulse):
+    """Member t of a team of ``size`` threads (``team_steps``): steps k, k + 1, ... in one
+    parallel region, the chunks c = t, t + size, ... of ``pair_chunk`` and ``finish_chunk``
+    (with the next step's drift) its share, a barrier after each of the two. Each member
+    decides alone, from what the barrier made common, the same: to go on, or to stop after
+    an error, at the end, after a drift that failed or that moved a sphere far enough that
+    the lists must be rebuilt. Member 0 then writes ``R`` = (the next step, whether its
+    drift is done, the steps whose pair and wall lists swapped) and, at each step, the wall
+    loads; ``part``: each member's largest squared displacement and failed spheres, a cache
+    line apart. The same bits as ``run_steps``'s two regions per step."""
+    if not join(sync, size):
+        return
+    first = k
+    swaps = 0
+    wall_swaps = 0
+    drifted = False
+    n = force.shape[0]
+    moved = D[11]
+    while True:
+        new = k == first
+        for c in range(t, FORCE_CHUNKS, size):
+            pair_chunk(c, S, T, P, X, dt, force, torque, max_overlap, flags, B, new and fresh)
+        barrier(sync, size)
+        failed = flags[0] != OK
+        walls = has_walls and not failed
+        then = k + 1 < n_steps and not failed
+        moved2 = 0.0
+        bad = 0
+        for c in range(t, FORCE_CHUNKS, size):
+            bad += finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap,
+                                new and walls_fresh, B, walls, D, then)
+            for i in range(c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS):
+                moved2 = max(moved2, moved[i])
+        part[8 * t] = moved2
+        part[8 * t + 1] = bad
+        barrier(sync, size)
+        X = (X[0], X[1], X[2], X[4], X[3], X[5])  # this step's histories become the last
+        swaps += 1
+        if walls:
+            WX = (WX[0], WX[2], WX[1])
+            wall_swaps += 1
+            for c in range(FORCE_CHUNKS):
+                failed = failed or WB[2][c, 0] != OK
+            if t == 0:
+                _merge_wall_chunks(WB, flags)
+                load = WB[3]
+                for g in range(load.shape[0]):
+                    for d in range(3):
+                        impulse[g, d] += dt * load[g, d]
+        if failed:
+            break
+        k += 1
+        if not then:
+            break
+        drifted = True
+        moved2 = 0.0
+        bad = 0
+        for u in range(size):
+            moved2 = max(moved2, part[8 * u])
+            bad += part[8 * u + 1]
+        if bad > 0 or _lists_stale(moved2, shift, skin):
+            break
+    if t == 0:
+        R[0], R[1], R[2], R[3] = k, drifted, swaps, wall_swaps
+
+
+@njit(parallel=True)
+def team_steps(size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt, force,
+               torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift, skin,
+               impulse):
+    """Steps from k on in one parallel region of ``size`` threads (``team_member``); ``sync``
+    and ``R[0]`` zero and -1 on entry: ``R[0]`` is still -1 if the members did not all join
+    (nothing was done)."""
+    for t in numba.prange(size):
+        team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt,
+                    force, torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift,
+                    skin, impulse)
+
+
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, grid, pairs,
-              force, torque, est, bounds, max_speed, max_overlap, flags, parallel):
+              force, torque, est, bounds, max_speed, max_overlap, flags, threads):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made, the
     pair books, chunk buffers and contact scratch ``(P, Q, B, X)`` and the wall books and
     list ``(V, V2, WX)``, the current book first in each (a rebuild writes the spare and
@@ -1573,6 +1656,10 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     and wall lists are rebuilt; the force on each wall group at the last step (``load``)
     and its sum times dt (``impulse``).
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
+    ``threads``: 1, the serial kernels; more (numba's count, set by the caller), the
+    parallel ones: spheres alone with still walls run as a team of that many threads in one
+    parallel region from one list rebuild to the next (``team_steps``), otherwise in two
+    parallel regions per step; the same bits either way.
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius (on parallel threads the
     spheres of other chunks may then have begun the next step, as a failed kick leaves the
@@ -1601,8 +1688,21 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     drifted = False  # this step's drift already done in the last step's finishing region
     fresh = True  # the pairs' histories are in the book (see ``keep_pair_history``)
     walls_fresh = True  # and the wall contacts' (``keep_wall_history``)
+    # a team of threads in one region over the steps between rebuilds (``team_steps``):
+    # spheres only, walls still; called off for good if its members did not all join
+    team = min(threads, FORCE_CHUNKS)
+    still = True
+    for w in range(n_walls):
+        for k in range(3):
+            still = still and W[2][w, k] == 0.0
+    parallel = threads > 1
+    use_team = parallel and not has_clumps and still
+    sync = np.zeros(SYNC_SIZE, np.int64)
+    R = np.zeros(4, np.int64)
+    part = np.zeros(8 * FORCE_CHUNKS)
     done = n_steps
-    for s in range(n_steps):
+    s = 0
+    while s < n_steps:
         kicked = s > 0  # the last step's second half kick comes in this pass
         if not drifted:  # else ``bad`` is that drift's count
             bad = drift_parallel(D, dt, kicked) if parallel else _drift(D, dt, kicked, 0, n)
@@ -1643,6 +1743,30 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             used = V[2][_near_count(V[0])]
             if WX[0].shape[1] < used:
                 WX = wall_list(used + used // 4 + 64)
+        if use_team and flags[0] == OK:
+            sync[:] = 0
+            R[0] = -1
+            team_steps(team, sync, R, part, s, n_steps, S_est, T, W, V, P, X, WB, WX, B, D,
+                       dt, force, torque, max_overlap, flags, fresh, walls_fresh, n_walls > 0,
+                       shift, skin, impulse)
+            if R[0] >= 0:
+                if R[2] % 2 == 1:
+                    X = (X[0], X[1], X[2], X[4], X[3], X[5])
+                fresh = False
+                if R[3] % 2 == 1:
+                    WX = (WX[0], WX[2], WX[1])
+                walls_fresh = walls_fresh and R[3] == 0
+                if flags[0] != OK:
+                    flags[2] = step0 + R[0]
+                    done = R[0]
+                    break
+                s = R[0]
+                drifted = R[1] == 1  # then ``bad`` is its count, as below
+                bad = 0
+                for u in range(team):
+                    bad += np.int64(part[8 * u + 1])
+                continue
+            use_team = False  # the members ran one after another: not again
         walls = False
         if flags[0] == OK:
             if parallel:  # the pair chunks, then their sums with the wall forces
@@ -1682,6 +1806,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             flags[2] = step0 + s
             done = s
             break
+        s += 1
     if n_steps > 0 and flags[0] == OK:  # the last step's second half kick
         if kick(vel_f, omg_f, force_f, torque_f, pos_f, mass, inv_inertia, body, max_speed,
                 dt, 0, n) > 0:

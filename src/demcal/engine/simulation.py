@@ -21,8 +21,8 @@ DEFAULT_RAYLEIGH_FRACTION = 0.2
 # Steps between evaluations of time-dependent gravity and wall velocities (held constant
 # at their mid-chunk value within the chunk: a midpoint rule).
 DEFAULT_MOTION_EVERY = 100
-# Below this many spheres a step runs serially: its five parallel regions cost more than
-# they save (measured on 2 cores, settled beds: 200 spheres 0.95x on 2 threads, the 456 of
+# Below this many spheres a step runs serially: its parallel regions cost more than they
+# save (measured on 2 cores, settled beds: 200 spheres 0.95x on 2 threads, the 456 of
 # the repose case 0.7-1.05x, 500 1.25x, 1,000 1.4-1.56x). The same bits either way.
 PARALLEL_MIN_SPHERES = 500
 
@@ -286,7 +286,8 @@ class Simulation:
             steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps, pair,
             self._walls, self._wall_work, self._wall_books, self._grid, self._pairs,
             self._force, self._torque, self._est, self._bounds, self.max_speed,
-            self.max_overlap, self._flags, self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES)
+            self.max_overlap, self._flags,
+            self.threads if s.n >= PARALLEL_MIN_SPHERES else 1)
         self.step += done
         if self._flags[0] != kernels.OK:
             self._raise_flag()
