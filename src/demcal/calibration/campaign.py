@@ -37,6 +37,7 @@ from demcal.doe.designs import Design, central_composite, steepest_ascent, sweep
 from demcal.errors import DemcalError
 from demcal.experiments import EXPERIMENTS, ContactParameters
 from demcal.experiments.base import engine_version
+from demcal.files import write_atomic
 from demcal.liggghts import check_model
 from demcal.materials import (
     builtin_measurements,
@@ -144,10 +145,7 @@ class Campaign:
                                   "rolling_friction": params.rolling_friction}
         r.update(simulations=self.simulations, reused_runs=self.reused,
                  wall_time_s=time.perf_counter() - self._t0)
-        path = self.out / "results.json"
-        tmp = path.with_suffix(".json.tmp")
-        tmp.write_text(json.dumps(r, indent=2))
-        tmp.replace(path)  # atomic: a reader never sees half a file
+        write_atomic(self.out / "results.json", json.dumps(r, indent=2))
 
     def _material_record(self, props) -> str:
         """The material to simulate: the config's name or file, or (``material =

@@ -17,6 +17,7 @@ import meshio
 import numpy as np
 
 from demcal.engine import kernels
+from demcal.files import write_atomic
 
 CYLINDER_SEGMENTS = 48
 
@@ -135,9 +136,7 @@ def _write_pvd(path: Path, frames: list[tuple[float, str]]) -> None:
                      for t, name in frames)
     text = ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1">\n'
             f"  <Collection>\n{rows}\n  </Collection>\n</VTKFile>\n")
-    tmp = path.with_suffix(".pvd.tmp")
-    tmp.write_text(text)
-    tmp.replace(path)
+    write_atomic(path, text)
 
 
 def read_pvd(path: str | Path) -> list[tuple[float, Path]]:

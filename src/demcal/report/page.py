@@ -10,6 +10,8 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from demcal.files import write_atomic
+
 CSS = """
 body { font-family: system-ui, sans-serif; max-width: 1150px; margin: 2em auto; color: #222;
        line-height: 1.45; padding: 0 1em; }
@@ -86,7 +88,4 @@ class Page:
                f"<title>{html.escape(self.title)}</title><style>{CSS}</style></head><body>"
                f"<h1>{html.escape(self.title)}</h1>\n" + "\n".join(self.parts)
                + "\n</body></html>\n")
-        tmp = path.with_suffix(".html.tmp")
-        tmp.write_text(doc, encoding="utf-8")
-        tmp.replace(path)
-        return path
+        return write_atomic(path, doc)
