@@ -1550,6 +1550,18 @@ def drift_parallel(D, dt, kicked):
     return bad
 
 
+@njit(inline="always")
+def _next_lists(X):
+    """The contact scratch after a step: its histories become the last step's."""
+    return (X[0], X[1], X[2], X[4], X[3], X[5])
+
+
+@njit(inline="always")
+def _next_wall_lists(WX):
+    """The wall list after a step: its contacts become the last step's."""
+    return (WX[0], WX[2], WX[1])
+
+
 @njit(**NO_REFCOUNT)
 def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt,
                 force, torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift, skin,
@@ -1589,10 +1601,10 @@ def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B,
         part[8 * t] = moved2
         part[8 * t + 1] = bad
         barrier(sync, size)
-        X = (X[0], X[1], X[2], X[4], X[3], X[5])  # this step's histories become the last
+        X = _next_lists(X)
+        WX = _next_wall_lists(WX) if walls else WX
         swaps += 1
         if walls:
-            WX = (WX[0], WX[2], WX[1])
             wall_swaps += 1
             for c in range(FORCE_CHUNKS):
                 failed = failed or WB[2][c, 0] != OK
@@ -1750,11 +1762,9 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
                        dt, force, torque, max_overlap, flags, fresh, walls_fresh, n_walls > 0,
                        shift, skin, impulse)
             if R[0] >= 0:
-                if R[2] % 2 == 1:
-                    X = (X[0], X[1], X[2], X[4], X[3], X[5])
+                X = _next_lists(X) if R[2] % 2 == 1 else X
+                WX = _next_wall_lists(WX) if R[3] % 2 == 1 else WX
                 fresh = False
-                if R[3] % 2 == 1:
-                    WX = (WX[0], WX[2], WX[1])
                 walls_fresh = walls_fresh and R[3] == 0
                 if flags[0] != OK:
                     flags[2] = step0 + R[0]
@@ -1786,10 +1796,10 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
                 if walls:
                     wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags,
                                 walls_fresh)
-            X = (X[0], X[1], X[2], X[4], X[3], X[5])  # this step's histories become the last
+            X = _next_lists(X)
             fresh = False
         if walls:
-            WX = (WX[0], WX[2], WX[1])  # this step's contacts become the last
+            WX = _next_wall_lists(WX)
             walls_fresh = False
             for g in range(load.shape[0]):
                 for k in range(3):
