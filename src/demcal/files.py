@@ -3,21 +3,21 @@
 from __future__ import annotations
 
 import os
-import tempfile
+import threading
 from pathlib import Path
 
 
 def write_atomic(path: Path, text: str) -> Path:
-    """Write ``text`` (UTF-8) to ``path`` through a temporary file of a name of its own
-    beside it, renamed over ``path``: a reader never sees half a file, and two processes
-    writing the same file (two campaigns on one folder) each replace it whole."""
+    """Write ``text`` (UTF-8) to ``path`` through a temporary file beside it, named after
+    this process and thread, renamed over ``path``: a reader never sees half a file, two
+    writers of the same file (two campaigns on one folder) each replace it whole, and the
+    file gets the permissions of a plain write."""
     path = Path(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
+        tmp.write_text(text, encoding="utf-8")
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
     return path

@@ -19,3 +19,9 @@ def test_writers_racing_on_one_file_each_replace_it_whole(tmp_path):
         list(pool.map(write, range(8)))
     assert path.read_text() in texts
     assert [p.name for p in tmp_path.iterdir()] == ["results.json"]  # no temporary left
+
+
+def test_the_file_gets_the_permissions_of_a_plain_write(tmp_path):
+    plain = tmp_path / "plain.json"
+    plain.write_text("{}")
+    assert write_atomic(tmp_path / "results.json", "{}").stat().st_mode == plain.stat().st_mode
