@@ -19,8 +19,11 @@ contact, memory per particle; JIT compile time; the ratio demcal/LIGGGHTS throug
 equal cores: demcal on 1 and 2 threads (its steps run in parallel from 500 spheres),
 LIGGGHTS on 1 and 2 MPI ranks; with ``--repeat K`` the engines alternate K times per case
 and core count and each engine's best run is shown (this shared VM's speed drifts by tens of
-per cent within minutes, for both engines alike). The last line reads
-``min demcal/LIGGGHTS throughput ratio: X.XX``.
+per cent within minutes). Two-core rows also show ``core rt ns``, a cache line's round trip
+between two threads measured just before that run: the host places this VM's two cores near
+each other (~90 ns) or far apart (~450 ns) and changes it every tens of seconds; demcal's
+threads, which share memory, are slower in the far placement, LIGGGHTS' ranks hardly.
+The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
 """
 
 from __future__ import annotations
@@ -33,6 +36,7 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 
+import numba
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(__file__))
@@ -41,8 +45,10 @@ import liggghts_side
 
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.engine.insertion import CylinderRegion, SizeDistribution, insert_spheres
+from demcal.engine.jit import njit
 from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
+from demcal.engine.team import JOIN, SYNC_SIZE, atomic_load, atomic_store, join
 from demcal.geometry.walls import Mesh, Plane
 from demcal.materials import load_interaction, load_material
 
@@ -167,6 +173,39 @@ def _point(w: WallSpec):
     return tuple(p)
 
 
+@njit(parallel=True)
+def _ping_pong(sync, rounds):
+    """Two threads pass a counter back and forth ``rounds`` times through one cache line."""
+    for t in numba.prange(2):
+        if not join(sync, 2):
+            continue
+        for r in range(rounds):
+            if t == 0:
+                atomic_store(sync, SYNC_SIZE, 2 * r + 1)
+                while atomic_load(sync, SYNC_SIZE) != 2 * r + 2:
+                    pass
+            else:
+                while atomic_load(sync, SYNC_SIZE) != 2 * r + 1:
+                    pass
+                atomic_store(sync, SYNC_SIZE, 2 * r + 2)
+
+
+def core_round_trip_ns(rounds: int = 5000) -> float:
+    """A cache line's round trip between this process's two threads, in ns: ~90 when this
+    VM's two cores are near (one L3), ~450 when the host has put them far apart, which it
+    changes every tens of seconds; demcal's threads share memory and feel it, LIGGGHTS'
+    ranks pass messages and hardly do (docs/benchmarks.md). nan on fewer than 2 threads."""
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        return float("nan")
+    numba.set_num_threads(2)
+    _ping_pong(np.zeros(SYNC_SIZE + 8, np.int64), 1)  # compiled or loaded before timing
+    sync = np.zeros(SYNC_SIZE + 8, np.int64)  # the counter a line past the join's
+    start = time.perf_counter()
+    _ping_pong(sync, rounds)
+    seconds = time.perf_counter() - start
+    return seconds / rounds * 1e9 if sync[JOIN] == 2 else float("nan")
+
+
 def jit_compile_seconds() -> float:
     """First run in a fresh process with an empty numba cache: compile time plus a tiny run."""
     code = ("import time; t=time.perf_counter(); import sys; sys.path.insert(0, 'benchmarks');"
@@ -178,6 +217,10 @@ def jit_compile_seconds() -> float:
                              text=True, check=True, cwd=os.path.dirname(os.path.dirname(
                                  os.path.abspath(__file__))))
     return float(out.stdout.strip().splitlines()[-1])
+
+
+def _rt(run: dict) -> str:
+    return f"{'-':>10}" if np.isnan(run["rt"]) else f"{run['rt']:>10.0f}"
 
 
 def main() -> None:
@@ -200,7 +243,8 @@ def main() -> None:
     print(f"JIT compile (fresh cache) + first steps: {jit_compile_seconds():.1f} s")
     run_demcal(box_case(8, 1, 1))  # load the cache in this process
     head = (f"{'case':>10} {'engine':>15} {'N':>7} {'steps':>7} {'wall s':>8} "
-            f"{'Mpart-steps/s':>13} {'us/part-step':>12} {'ns/contact':>10} {'kB/part':>8}")
+            f"{'Mpart-steps/s':>13} {'us/part-step':>12} {'ns/contact':>10} {'kB/part':>8} "
+            f"{'core rt ns':>10}")
     print(head)
     ratios = []
     for case in cases:
@@ -208,11 +252,15 @@ def main() -> None:
             # the engines alternate, --repeat times; each keeps its best (least disturbed) run
             best, best_lig = None, None
             for _ in range(args.repeat):
+                near = core_round_trip_ns() if cores > 1 else float("nan")
                 d = run_demcal(case, cores)
                 d["rate"] = d["work"] / d["seconds"]  # each phase's steps x particles left
+                d["rt"] = near
                 best = d if best is None or d["rate"] > best["rate"] else best
                 if not args.no_liggghts:
+                    near = core_round_trip_ns() if cores > 1 else float("nan")
                     lig = _liggghts_rate(case, cores)
+                    lig["rt"] = near
                     best_lig = lig if best_lig is None or lig["rate"] > best_lig["rate"] \
                         else best_lig
             rate = best["rate"]
@@ -220,13 +268,14 @@ def main() -> None:
             print(f"{case.name:>10} {f'demcal {cores} thread':>15} {best['left']:>7} "
                   f"{case.timed_steps:>7} {best['seconds']:>8.2f} {rate / 1e6:>13.3f} "
                   f"{1e6 / rate:>12.3f} {per_contact:>10.0f} "
-                  f"{best['bytes'] / case.n / 1e3:>8.2f}", flush=True)
+                  f"{best['bytes'] / case.n / 1e3:>8.2f} {_rt(best)}", flush=True)
             if best_lig is None:
                 continue
             lig_rate = best_lig["rate"]
             print(f"{'':>10} {f'LIGGGHTS {cores} rank':>15} {best_lig['left']:>7} "
                   f"{case.timed_steps:>7} {best_lig['seconds']:>8.2f} {lig_rate / 1e6:>13.3f} "
-                  f"{1e6 / lig_rate:>12.3f} {'':>10} {best_lig['kb']:>8.2f}", flush=True)
+                  f"{1e6 / lig_rate:>12.3f} {'':>10} {best_lig['kb']:>8.2f} {_rt(best_lig)}",
+                  flush=True)
             ratios.append(rate / lig_rate)
             print(f"{'':>10} demcal/LIGGGHTS throughput at {cores} core(s): "
                   f"{rate / lig_rate:.2f}", flush=True)

@@ -1567,8 +1567,10 @@ def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B,
                 force, torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift, skin,
                 impulse):
     """Member t of a team of ``size`` threads (``team_steps``): steps k, k + 1, ... in one
-    parallel region, the chunks c = t, t + size, ... of ``pair_chunk`` and ``finish_chunk``
-    (with the next step's drift) its share, a barrier after each of the two. Each member
+    parallel region, a run of neighbouring chunks of ``pair_chunk`` and ``finish_chunk``
+    (with the next step's drift) its share, a barrier after each of the two: neighbouring,
+    so that the members' spheres meet at one border, not at every chunk's (on this VM, whose
+    two cores are at times far apart, a line moving between them costs ~0.2 us). Each member
     decides alone, from what the barrier made common, the same: to go on, or to stop after
     an error, at the end, after a drift that failed or that moved a sphere far enough that
     the lists must be rebuilt. Member 0 then writes ``R`` = (the next step, whether its
@@ -1583,9 +1585,10 @@ def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B,
     drifted = False
     n = force.shape[0]
     moved = D[11]
+    mine_lo, mine_hi = t * FORCE_CHUNKS // size, (t + 1) * FORCE_CHUNKS // size  # its chunks
     while True:
         new = k == first
-        for c in range(t, FORCE_CHUNKS, size):
+        for c in range(mine_lo, mine_hi):
             pair_chunk(c, S, T, P, X, dt, force, torque, max_overlap, flags, B, new and fresh)
         barrier(sync, size)
         failed = flags[0] != OK
@@ -1593,7 +1596,7 @@ def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B,
         then = k + 1 < n_steps and not failed
         moved2 = 0.0
         bad = 0
-        for c in range(t, FORCE_CHUNKS, size):
+        for c in range(mine_lo, mine_hi):
             bad += finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap,
                                 new and walls_fresh, B, walls, D, then)
             for i in range(c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS):
