@@ -22,7 +22,7 @@ and core count and each engine's best run is shown (this shared VM's speed drift
 per cent within minutes). Two-core rows also show ``core rt ns``, a cache line's round trip
 between two threads measured just before that run: the host places this VM's two cores near
 each other (~90 ns) or far apart (~450 ns) and changes it every tens of seconds; demcal's
-threads, which share memory, are slower in the far placement, LIGGGHTS' ranks hardly.
+threads, which share memory, are slower in the far placement, LIGGGHTS' ranks less.
 The last line reads ``min demcal/LIGGGHTS throughput ratio: X.XX``.
 """
 
@@ -194,7 +194,7 @@ def core_round_trip_ns(rounds: int = 5000) -> float:
     """A cache line's round trip between this process's two threads, in ns: ~90 when this
     VM's two cores are near (one L3), ~450 when the host has put them far apart, which it
     changes every tens of seconds; demcal's threads share memory and feel it, LIGGGHTS'
-    ranks pass messages and hardly do (docs/benchmarks.md). nan on fewer than 2 threads."""
+    ranks pass messages and feel it less (docs/benchmarks.md). nan on fewer than 2 threads."""
     if numba.config.NUMBA_NUM_THREADS < 2:
         return float("nan")
     numba.set_num_threads(2)

@@ -27,3 +27,14 @@ def test_liggghts_input_carries_the_same_particles_walls_and_steps(tmp_path):
     assert "fix move1 all move/mesh mesh mesh1 linear 0.0 0.0 0.1" in script
     for k in (0, 1):
         assert (tmp_path / f"mesh{k}.stl").read_text().startswith("solid")  # ASCII STL
+
+
+
+def test_core_round_trip_is_a_finite_time_when_both_threads_join():
+    import numba
+    import pytest
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one thread: no round trip to measure")
+    ns = engine.core_round_trip_ns(200)
+    assert np.isfinite(ns) and 1.0 < ns < 1e6  # both threads joined and passed the line

@@ -59,6 +59,12 @@ W_DELTA, W_NORMAL, W_SHEAR, W_ROLL, W_FN, W_FORCE, W_TORQUE = 0, 1, 4, 7, 10, 11
 W_ROWS = 17
 # Fixed chunks of the parallel pair loop: the results are the same bits on any thread count.
 FORCE_CHUNKS = 4
+# Chunk c's contact list (and wall list) starts LIST_GAP * c places past its first slot: in
+# every row of the lists, chunks (and so threads) then write at least 64 bytes apart, never
+# in one cache line, which two cores far apart would pass to and fro (~0.2 us a time, in
+# every row at every step). The lists have LIST_ROOM places more than slots.
+LIST_GAP = 64
+LIST_ROOM = LIST_GAP * (FORCE_CHUNKS + 1)
 
 ROLL_STANDARD = 0
 ROLL_CDT = 1
@@ -409,8 +415,8 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
 
 
 @njit(inline="always")
-def _pair_hits(P, X, lo, hi):
-    """List the slots lo:hi in reach from ``ends[:, lo]`` on (hits are fewer than slots), each
+def _pair_hits(P, X, lo, hi, head):
+    """List the slots lo:hi in reach from ``ends[:, head]`` on (hits are fewer than slots), each
     with its spheres, slot and place in the last step's list (``ends``) and whether it
     touched at the last step (``was``); ``touch`` becomes ``reach`` and ``where`` the place
     in this list. Returns the end of the list. Branch-free: every slot is written at the
@@ -419,7 +425,7 @@ def _pair_hits(P, X, lo, hi):
     nbr = P[1]
     reach, was, ends = X[0], X[1], X[2]
     first = np.uint64(lo)  # unsigned indices (module docstring)
-    m = first
+    m = np.uint64(head)
     for k in range(hi - lo):
         q = first + np.uint64(k)
         ends[0, m], ends[1, m], ends[2, m], ends[3, m] = owner[q], nbr[q], q, where[q]
@@ -564,18 +570,19 @@ def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap, fresh):
     n = start.shape[0] - 1
     a, b = c * n // chunks, (c + 1) * n // chunks
     pair_reach(pos, vel, rad, nbr, owner, reach, dt, start[a], start[b])
-    end = _pair_hits(P, X, start[a], start[b])
-    _pair_history(P, X, start[a], end, T[5], fresh)
+    head = start[a] + LIST_GAP * c  # the list's first place
+    end = _pair_hits(P, X, start[a], start[b], head)
+    _pair_history(P, X, head, end, T[5], fresh)
     o = (now[0], now[1], now[2], now[3], now[4], now[5], now[6], now[7], now[8], res[0],
          res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8], res[9])
     ei, ej = ends[0], ends[1]
     rolling = T[5]
     if rolling == ROLL_STANDARD:
-        _pair_contacts_standard(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
+        _pair_contacts_standard(S, T, ei, ej, was, o, dt, max_overlap, head, end)
     elif rolling == ROLL_CDT:
-        _pair_contacts_cdt(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
+        _pair_contacts_cdt(S, T, ei, ej, was, o, dt, max_overlap, head, end)
     else:
-        _pair_contacts_epsd(S, T, ei, ej, was, o, dt, max_overlap, start[a], end)
+        _pair_contacts_epsd(S, T, ei, ej, was, o, dt, max_overlap, head, end)
     return end
 
 
@@ -585,12 +592,12 @@ def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
     torques into ``to``: each sphere i's own, and its partners j > i the opposite;
     ``top[c]`` receives the highest sphere index written. Sphere by sphere in index order,
     each one's in slot order, as one contact at a time would: the chunk's contacts are
-    listed from its first slot on, in slot order."""
+    listed from its first slot (plus ``LIST_GAP`` per chunk) on, in slot order."""
     start = P[0]
     ends, now, res = X[2], X[3], X[5]
     n = start.shape[0] - 1
     high = c * n // chunks
-    a = np.uint64(start[c * n // chunks])  # the next contact in the list
+    a = np.uint64(start[c * n // chunks] + LIST_GAP * c)  # the next contact in the list
     stop = np.uint64(end)
     one = np.uint64(1)
     while a < stop and flags[0] == OK:
@@ -672,10 +679,10 @@ def contact_scratch(n, slots):
     ``slots`` slots: per slot whether in reach; for the list of those, whether each
     touched, its spheres, slot and place in the last list, its history in this step's list
     and the last step's (``HIST`` rows each; they swap at every step) and its contact's
-    other results (``RESULTS`` rows)."""
-    return (np.zeros(slots, np.bool_), np.zeros(slots, np.bool_),
-            np.zeros((4, slots), np.int32), np.zeros((HIST, slots)), np.zeros((HIST, slots)),
-            np.zeros((RESULTS, slots)))
+    other results (``RESULTS`` rows); the lists with ``LIST_ROOM`` places more."""
+    m = slots + LIST_ROOM
+    return (np.zeros(slots, np.bool_), np.zeros(m, np.bool_), np.zeros((4, m), np.int32),
+            np.zeros((HIST, m)), np.zeros((HIST, m)), np.zeros((RESULTS, m)))
 
 
 @njit(inline="always")
@@ -937,17 +944,17 @@ def _bounding_box(kind, g, w):
 def wall_list(slots):
     """The wall contacts' list of ``wall_forces`` for a wall book of ``slots`` slots: per
     contact its sphere, slot and element (3 rows) and its ``W_ROWS`` numbers, this step's
-    and the last step's (they swap at every step)."""
-    return (np.zeros((3, slots), np.int64), np.zeros((W_ROWS, slots)),
-            np.zeros((W_ROWS, slots)))
+    and the last step's (they swap at every step); ``LIST_ROOM`` places more than slots."""
+    m = slots + LIST_ROOM
+    return (np.zeros((3, m), np.int64), np.zeros((W_ROWS, m)), np.zeros((W_ROWS, m)))
 
 
 @njit(**NO_REFCOUNT)
 def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     """The spheres near walls of chunk c of the spheres: their wall contacts listed
     (``_wall_hits``), computed (``_wall_contacts`` with the pair table's law) and added up
-    (``_wall_sums``), in the wall list ``WX`` from the chunk's first slot on. Compiled
-    once, without reference counting, as ``pair_chunk``."""
+    (``_wall_sums``), in the wall list ``WX`` from the chunk's first slot (plus ``LIST_GAP``
+    per chunk) on. Compiled once, without reference counting, as ``pair_chunk``."""
     scratch, parts, errors = WB[0], WB[1], WB[2]
     ends, rows, last = WX
     near, start = V[0], V[2]
@@ -955,8 +962,8 @@ def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     n = S[0].shape[0]
     a = _near_from(near, m, c * n // FORCE_CHUNKS)
     b = _near_from(near, m, (c + 1) * n // FORCE_CHUNKS)
-    lo = start[a]
-    hi = _wall_hits(S, W, V, dt, a, b, scratch[c], ends, rows, last, fresh, max_overlap,
+    lo = start[a] + LIST_GAP * c  # the list's first place
+    hi = _wall_hits(S, W, V, dt, a, b, lo, scratch[c], ends, rows, last, fresh, max_overlap,
                     errors[c])
     r = (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8],
          rows[9], rows[10], rows[11], rows[12], rows[13], rows[14], rows[15], rows[16])
@@ -971,9 +978,9 @@ def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
 
 
 @njit(**NOALIAS)  # compiled on its own: inlined in two wall kernels it cost 36 s of JIT
-def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap, error):
-    """List the wall contacts of the near spheres a:b (the wall book ``V``) from their first
-    slot on: per sphere, the elements in reach this step (as the pair passes decide it),
+def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_overlap, error):
+    """List the wall contacts of the near spheres a:b (the wall book ``V``) from place
+    ``head`` on: per sphere, the elements in reach this step (as the pair passes decide it),
     each once (see ``_shadowed``), with the geometry and history ``_wall_contacts`` needs
     (from the last step's rows ``last``, or from the book when it is ``fresh``); ``touch``
     becomes whether listed and ``place`` the place in the list. Returns the end of the
@@ -989,7 +996,7 @@ def _wall_hits(S, W, V, dt, a, b, scratch, ends, rows, last, fresh, max_overlap,
     near, _where, start, elem, hist, touch, place = V
     error[0] = OK
     one = np.uint64(1)  # unsigned indices (module docstring); uint64 + int64 is a float
-    k = np.uint64(start[a])
+    k = np.uint64(head)
     for t in range(b - a):
         s = np.uint64(a) + np.uint64(t)
         i = np.uint64(near[s])
@@ -1756,7 +1763,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             if flags[0] == OK:
                 V, V2 = book, V
             used = V[2][_near_count(V[0])]
-            if WX[0].shape[1] < used:
+            if WX[0].shape[1] - LIST_ROOM < used:
                 WX = wall_list(used + used // 4 + 64)
         if use_team and flags[0] == OK:
             sync[:] = 0
