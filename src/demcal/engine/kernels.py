@@ -415,6 +415,14 @@ def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
 
 
 @njit(inline="always")
+def _list_head(first_slot, c):
+    """The first place of chunk c's contact (or wall) list: ``LIST_GAP`` per chunk past its
+    first slot (see ``LIST_GAP``). The one place the rule is written: the passes that fill
+    a list and those that read it must agree."""
+    return first_slot + LIST_GAP * c
+
+
+@njit(inline="always")
 def _pair_hits(P, X, lo, hi, head):
     """List the slots lo:hi in reach from ``ends[:, head]`` on (hits are fewer than slots), each
     with its spheres, slot and place in the last step's list (``ends``) and whether it
@@ -570,7 +578,7 @@ def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap, fresh):
     n = start.shape[0] - 1
     a, b = c * n // chunks, (c + 1) * n // chunks
     pair_reach(pos, vel, rad, nbr, owner, reach, dt, start[a], start[b])
-    head = start[a] + LIST_GAP * c  # the list's first place
+    head = _list_head(start[a], c)
     end = _pair_hits(P, X, start[a], start[b], head)
     _pair_history(P, X, head, end, T[5], fresh)
     o = (now[0], now[1], now[2], now[3], now[4], now[5], now[6], now[7], now[8], res[0],
@@ -597,7 +605,7 @@ def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
     ends, now, res = X[2], X[3], X[5]
     n = start.shape[0] - 1
     high = c * n // chunks
-    a = np.uint64(start[c * n // chunks] + LIST_GAP * c)  # the next contact in the list
+    a = np.uint64(_list_head(start[c * n // chunks], c))  # the next contact in the list
     stop = np.uint64(end)
     one = np.uint64(1)
     while a < stop and flags[0] == OK:
@@ -962,7 +970,7 @@ def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     n = S[0].shape[0]
     a = _near_from(near, m, c * n // FORCE_CHUNKS)
     b = _near_from(near, m, (c + 1) * n // FORCE_CHUNKS)
-    lo = start[a] + LIST_GAP * c  # the list's first place
+    lo = _list_head(start[a], c)
     hi = _wall_hits(S, W, V, dt, a, b, lo, scratch[c], ends, rows, last, fresh, max_overlap,
                     errors[c])
     r = (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8],
