@@ -60,11 +60,11 @@ W_ROWS = 17
 # Fixed chunks of the parallel pair loop: the results are the same bits on any thread count.
 FORCE_CHUNKS = 4
 # Chunk c's contact list (and wall list) starts LIST_GAP * c places past its first slot: in
-# every row of the lists, chunks (and so threads) then write 512 bytes to 4 KB apart (bool to
-# float rows), never in one cache line, nor in lines one thread's streaming pass draws in
-# past its end (the hardware prefetchers), which two cores far apart would pass to and fro
-# (~0.2 us a time, in every row at every step: 64 places, one line, left 5 % of it on the
-# 1,000 box, docs/benchmarks.md). The lists have LIST_ROOM places more than slots.
+# every row of the lists, chunks (and so threads) then write 512 bytes (bool rows) to 4 KB
+# (float rows) apart. Two cores far apart (this VM's, at times) pass to and fro not only a
+# line both write but, it seems, lines one core's pass draws in ahead of itself: 64 places
+# (one line) left 5 % of the 1,000 box's step there (docs/benchmarks.md). The lists have
+# LIST_ROOM places more than slots.
 LIST_GAP = 512
 LIST_ROOM = LIST_GAP * (FORCE_CHUNKS + 1)
 
