@@ -252,15 +252,15 @@ def main() -> None:
             # the engines alternate, --repeat times; each keeps its best (least disturbed) run
             best, best_lig = None, None
             for _ in range(args.repeat):
-                near = core_round_trip_ns() if cores > 1 else float("nan")
+                rt = core_round_trip_ns() if cores > 1 else float("nan")
                 d = run_demcal(case, cores)
                 d["rate"] = d["work"] / d["seconds"]  # each phase's steps x particles left
-                d["rt"] = near
+                d["rt"] = rt
                 best = d if best is None or d["rate"] > best["rate"] else best
                 if not args.no_liggghts:
-                    near = core_round_trip_ns() if cores > 1 else float("nan")
+                    rt = core_round_trip_ns() if cores > 1 else float("nan")
                     lig = _liggghts_rate(case, cores)
-                    lig["rt"] = near
+                    lig["rt"] = rt
                     best_lig = lig if best_lig is None or lig["rate"] > best_lig["rate"] \
                         else best_lig
             rate = best["rate"]

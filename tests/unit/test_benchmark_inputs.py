@@ -1,9 +1,12 @@
-"""The LIGGGHTS side of benchmarks/engine.py writes an input LIGGGHTS can read."""
+"""benchmarks/engine.py: its LIGGGHTS side writes an input LIGGGHTS can read; its core
+round-trip probe joins both threads."""
 
 import sys
 from pathlib import Path
 
+import numba
 import numpy as np
+import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2] / "benchmarks"))
 
@@ -29,11 +32,7 @@ def test_liggghts_input_carries_the_same_particles_walls_and_steps(tmp_path):
         assert (tmp_path / f"mesh{k}.stl").read_text().startswith("solid")  # ASCII STL
 
 
-
 def test_core_round_trip_is_a_finite_time_when_both_threads_join():
-    import numba
-    import pytest
-
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one thread: no round trip to measure")
     ns = engine.core_round_trip_ns(200)
