@@ -12,7 +12,9 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
+from scipy import stats
 
 from demcal.calibration import CampaignConfig, load_campaign
 from demcal.errors import ConfigError
@@ -45,6 +47,13 @@ def test_whole_chain_end_to_end_and_resumed(tiny_chain, tmp_path):
                       "std_deg", "standard_error_deg", "ci95_deg",
                       "relative_error_of_mean_percent", "target_in_ci"}
     assert v["target_deg"] == TINY_TARGET and len(v["replicates_deg"]) == 2
+    # the verification is a measurement: its mean and t interval from its piles (scipy)
+    reps = v["replicates_deg"]
+    low, high = stats.t.interval(0.95, len(reps) - 1, loc=np.mean(reps), scale=stats.sem(reps))
+    assert v["mean_deg"] == pytest.approx(np.mean(reps), rel=1e-12)
+    assert v["std_deg"] == pytest.approx(np.std(reps, ddof=1), rel=1e-12)
+    assert v["ci95_deg"] == pytest.approx([low, high], rel=1e-12)
+    assert v["target_in_ci"] == (low <= TINY_TARGET <= high)
     particle = results["stages"]["particle"]
     # the particle stage keeps to its budget (30), verification included
     assert particle["simulations"] == PARTICLE_BUDGET
@@ -106,8 +115,12 @@ def test_the_paper_method_is_the_single_run_chain(tmp_path):
     """method = "paper": one pile per point, every run its own seed, no refinement, the
     old result keys; the replicated method's extras are refused with it."""
     path = tmp_path / "paper.toml"
+    # one tiny pile per level: the path starts where single tiny piles stand (below B2 0.5,
+    # B3 0.2 some collapse), as the paper method has only its climb to step over them
     path.write_text(TINY.format(skip="", target=TINY_TARGET).replace(
-        "replicates = 1\nbudget = 30\nbatch = 4\n", 'method = "paper"\n'))
+        "replicates = 1\nbudget = 30\nbatch = 4\n", 'method = "paper"\n').replace(
+        "static_friction = [0.30, 0.60]", "static_friction = [0.40, 0.70]").replace(
+        "rolling_friction = [0.05, 0.35]", "rolling_friction = [0.10, 0.40]"))
     results = run_campaign(path, tmp_path / "out")
     particle = results["stages"]["particle"]
     assert particle["method"] == "paper" and "refinement" not in particle

@@ -9,15 +9,21 @@ from demcal.experiments import ContactParameters, CylinderLiftReposeTest, PileNo
 PAPER = ContactParameters()  # the paper's final parameters (B1 0.35, B2 0.30, B3 0.074)
 
 
+SEEDS = (0, 1, 2)  # per sweep level: one pile scatters by ~2.7 deg between seeds
+LEVELS = {"rolling_friction": (0.02, 0.074, 0.2), "static_friction": (0.1, 0.3, 0.6)}
+
+
 @pytest.fixture(scope="module")
 def runs():
-    """Seed 0, defaults: the paper's parameters and sweeps of B3 and of B2 around them."""
+    """Defaults: the paper's parameters on seeds 0-3, and sweeps of B3 and of B2 around them
+    on seeds 0-2 (the paper's level of each sweep is the paper's runs)."""
     test = CylinderLiftReposeTest()
-    out = {"paper": test.run(PAPER, seed=0)}
-    for key, v in (("rolling_friction", 0.02), ("rolling_friction", 0.2),
-                   ("static_friction", 0.1), ("static_friction", 0.6)):
-        out[(key, v)] = test.run(PAPER.model_copy(update={key: v}), seed=0)
-    out[("rolling_friction", 0.074)] = out[("static_friction", 0.3)] = out["paper"]
+    out = {("paper", s): test.run(PAPER, seed=s) for s in (0, 1, 2, 3)}
+    for key, levels in LEVELS.items():
+        for v in levels:
+            for s in SEEDS:
+                out[(key, v, s)] = (out[("paper", s)] if v == getattr(PAPER, key) else
+                                    test.run(PAPER.model_copy(update={key: v}), seed=s))
     return out
 
 
@@ -28,13 +34,11 @@ def test_repose_at_the_papers_parameters_is_the_papers_simulated_pile(runs):
     than that fails). Seed 0 is a pile, not a monolayer or a column."""
     from scipy import stats
 
-    test = CylinderLiftReposeTest()
-    angles = [runs["paper"].values["repose_angle_deg"],
-              *(test.run(PAPER, seed=s).values["repose_angle_deg"] for s in (1, 2, 3))]
+    angles = [runs[("paper", s)].values["repose_angle_deg"] for s in (0, 1, 2, 3)]
     low, high = stats.t.interval(0.95, len(angles) - 1, loc=np.mean(angles),
                                  scale=stats.sem(angles))
     assert low <= 22.26 <= high, angles
-    r = runs["paper"]
+    r = runs[("paper", 0)]
     v = r.values
     assert all(a > 5.0 for a in v["repose_angle_by_direction_deg"].values())
     assert 370 <= v["n_filled"] <= 420  # LIGGGHTS fills the same cylinder with 380-410
@@ -52,15 +56,26 @@ def test_the_size_estimate_bounds_the_run(runs):
         assert r.simulated_time_s <= size.simulated_s and r.steps <= size.steps
 
 
+def _rises(runs, key):
+    """The angle rises with ``key``: the slope of a line through all the sweep's piles
+    (3 levels x 3 seeds) is above 0 at 95 % (one-sided t on its standard error), and the
+    level means are in order."""
+    from scipy import stats
+
+    x = [v for v in LEVELS[key] for _ in SEEDS]
+    y = [runs[(key, v, s)].values["repose_angle_deg"] for v in LEVELS[key] for s in SEEDS]
+    fit = stats.linregress(x, y)
+    assert fit.slope - stats.t.ppf(0.95, len(x) - 2) * fit.stderr > 0, (fit, y)
+    means = [np.mean(y[k:k + len(SEEDS)]) for k in range(0, len(y), len(SEEDS))]
+    assert means[0] < means[1] < means[2], means
+
+
 def test_repose_rises_with_rolling_friction(runs):
-    angles = [runs[("rolling_friction", v)].values["repose_angle_deg"]
-              for v in (0.02, 0.074, 0.2)]
-    assert angles[0] < angles[1] < angles[2]
+    _rises(runs, "rolling_friction")
 
 
 def test_repose_rises_with_static_friction(runs):
-    angles = [runs[("static_friction", v)].values["repose_angle_deg"] for v in (0.1, 0.3, 0.6)]
-    assert angles[0] < angles[1] < angles[2]
+    _rises(runs, "static_friction")
 
 
 def _small(**config):

@@ -108,8 +108,16 @@ def test_the_repose_test_reports_both_methods_and_a_campaign_can_calibrate_on_ph
     assert "image_method" not in CampaignConfig().experiment_config("repose")
     test = CylinderLiftReposeTest(cylinder_height_mm=40.0, lift_speed_m_s=0.05,
                                   image_method=True)
-    values = test.run(ContactParameters(rolling_friction=0.2), seed=1).values
-    assert set(values["repose_angle_image_by_view_deg"]) == {"y", "x"}
+    run = test.run(ContactParameters(rolling_friction=0.2), seed=1)
+    values = run.values
+    # the photo is of the pile the slab method measured: the whole settled pile
+    photo = image_repose_angle(run.arrays["position"], run.arrays["radius"])
+    assert values["repose_angle_image_deg"] == photo["angle_deg"]
+    assert values["repose_angle_image_by_view_deg"] == photo["by_view_deg"]
+    assert len(run.arrays["radius"]) == values["n_on_plate"]
     flanks = [a for pair in values["repose_angle_image_by_view_deg"].values() for a in pair]
     assert values["repose_angle_image_deg"] == pytest.approx(np.mean(flanks))
-    assert 5.0 < values["repose_angle_image_deg"] < 60.0
+    # a pile 4 diameters high: the photo's flank line runs through the rounded top and the
+    # toe, so it reads lower than the slab method (docs/validation.md; 13 vs 26 deg here),
+    # which the method's own check on taller cones above does not show
+    assert values["repose_angle_image_deg"] < values["repose_angle_deg"] - 5.0

@@ -13,6 +13,7 @@ from typer.testing import CliRunner
 from demcal import __version__
 from demcal.cli import app
 from demcal.doe.designs import Design
+from demcal.io.export import CalibratedSet
 from demcal.materials import load_material
 
 runner = CliRunner()
@@ -157,11 +158,12 @@ def test_experiment_vtk_writes_the_series_and_the_pile(tmp_path):
 def test_export_prints_or_writes_each_format(tiny_chain, tmp_path):
     out = tmp_path / "out"
     shutil.copytree(tiny_chain, out)
+    calibrated = CalibratedSet.from_campaign(out)  # the writers: tests/io/test_export.py
     for fmt, name in (("liggghts", "calibrated.liggghts"), ("yade", "calibrated.py"),
                       ("edem", "calibrated.csv"), ("json", "calibrated.json")):
         result = runner.invoke(app, ["export", str(out), "--to", fmt])
         assert result.exit_code == 0, result.output
-        assert (out / name).stat().st_size > 200
+        assert (out / name).read_text() == calibrated.write(fmt)
     result = runner.invoke(app, ["export", str(out), "--to", "json", "--file", "-"])
     assert json.loads(result.stdout)["format"] == "demcal-calibration"
     set_path = tmp_path / "set.json"
@@ -217,7 +219,11 @@ LEVELS = ["--factor", "B1=0.25:0.45", "--factor", "B2=0.25:0.35", "--factor", "B
 def test_doe_analyze_prints_the_papers_anova_and_json():
     result = runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle", *LEVELS])
     assert result.exit_code == 0, result.output
-    assert "56.32" in result.output and "0.9321" in result.output and "0.9807" in result.output
+    # the paper's Table 7: model F 56.32, lack of fit F 0.9321, R^2 0.9807
+    assert _cell(result.output, "Model", 4) == "56.32"
+    assert _cell(result.output, "Lack of Fit", 4) == "0.9321"
+    assert _cell(result.output, "B3", 5) == "< 0.0001"
+    assert " R² 0.9807 " in " ".join(result.output.split())
     result = runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle", *LEVELS,
                                  "--json"])
     out = json.loads(result.output)

@@ -181,14 +181,21 @@ def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r
         if new2 > 0.0:
             keep = _sqrt(old2 / new2)
             x0, x1, x2 = x0 * keep, x1 * keep, x2 * keep
+    # The spring xi must stretch by the contact points' displacement in each step, dt times
+    # their mid-step velocity; the history x accumulates dt times the end-of-step estimate t
+    # instead (first order alone), and xi = x - t dt/2 is then the trapezoid rule over the
+    # steps' estimates (second order), with no more history: see docs/physics.md. A new
+    # contact's xi is half a step's displacement, its mean time in contact since it began.
+    h = 0.5 * dt
     x0, x1, x2 = x0 + tx * dt, x1 + ty * dt, x2 + tz * dt
-    fx, fy, fz = -s_t * x0, -s_t * x1, -s_t * x2
+    s0, s1, s2 = x0 - tx * h, x1 - ty * h, x2 - tz * h
+    fx, fy, fz = -s_t * s0, -s_t * s1, -s_t * s2
     f_el_t2 = fx * fx + fy * fy + fz * fz
     f_max = mu_s * abs(f_n)
     if f_el_t2 > f_max * f_max:
         # sliding: the spring stretches no further than the Coulomb limit
         ratio = f_max / _sqrt(f_el_t2)
-        x0, x1, x2 = x0 * ratio, x1 * ratio, x2 * ratio
+        x0, x1, x2 = s0 * ratio + tx * h, s1 * ratio + ty * h, s2 * ratio + tz * h
         fx, fy, fz = fx * ratio, fy * ratio, fz * ratio
     else:
         g_t = 2.0 * SQRT_5_6 * beta * _sqrt(s_t * m_eff)

@@ -293,6 +293,8 @@ class Deck:
         g = self.gravity
         if all(isinstance(c, int | float) for c in g):
             mag = math.sqrt(sum(c * c for c in g))
+            if mag == 0.0:  # no gravity: no fix (its direction would be 0/0)
+                return
             self.lines.append(f"fix gravity all gravity {num(mag)} vector "
                               + " ".join(num(c / mag) for c in g))
             return

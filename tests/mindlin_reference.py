@@ -1,0 +1,124 @@
+"""An oblique Hertz-Mindlin no-slip impact solved as an ODE (scipy), independent of the engine.
+
+The contact of Tsuji et al. (1992) and Di Renzo & Di Maio (2004), as EDEM and LIGGGHTS
+write it, without damping (e = 1):
+
+- normal: m* d''delta = -F_n, F_n = 4/3 E* sqrt(R*) delta^3/2;
+- tangential: a spring of stiffness k_t = 8 G* sqrt(R* delta) on the total tangential
+  displacement xi, F_t = -k_t xi, capped at mu F_n (where the cap binds, xi is held at
+  mu F_n / k_t = mu E* delta / (6 G*): the contact slides).
+
+The contact point's tangential velocity u is the centres' relative velocity plus each
+sphere's spin times its arm; each body's translation and its spin (I = 2/5 m R^2) take up
+the friction force F_t.
+
+The stick and slip phases are integrated separately with the switch between them found as
+an event (Maw, Barber & Fawcett 1976 describe the same phases for the continuum problem):
+stick ends when |xi| reaches the cap; slip ends when the spring would stretch slower than
+the cap grows, s u < d(cap)/dt. This is a different algorithm from the engine's fixed-step
+history update, so the two agree only as far as the physics does.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+
+def g_star(a, b) -> float:
+    """Mindlin's effective shear modulus: 1 / G* = (2 - nu_a)/G_a + (2 - nu_b)/G_b,
+    G = E / (2 (1 + nu))."""
+    def term(m):
+        return (2 - m.poisson_ratio) * 2 * (1 + m.poisson_ratio) / m.youngs_modulus
+    return 1.0 / (term(a) + term(b))
+
+
+def oblique_impact(e_star: float, g_star: float, radius: float, mass: float, mu: float,
+                   vn: float, u0: float, pair: bool = False) -> dict[str, float]:
+    """A sphere of ``radius`` and ``mass`` hitting a plane (or, ``pair``, an identical
+    sphere moving the other way) at normal speed ``vn`` > 0 and tangential speed ``u0`` >= 0
+    (relative, at the contact point, no spin before).
+
+    Returns the change of the relative tangential velocity of the centres ``dv_t`` (along
+    u0; for a plane, the sphere's own), each sphere's spin after times its radius
+    (``spin_r``, positive where it adds to u0's direction at the contact point), the normal
+    speed after (``vn``, = vn for e = 1) and the fraction of the contact spent sliding.
+    Friction acts at the contact point, R - delta from the centre on a plane and
+    R - delta/2 in a pair, as both engines place it.
+    """
+    k = 2.0 if pair else 1.0  # bodies whose motion adds to the relative motion
+    m_eff, r_eff = mass / k, radius / k
+    inertia = 0.4 * mass * radius**2
+    kn = 4.0 / 3.0 * e_star * math.sqrt(r_eff)
+    cap_per_delta = mu * e_star / (6.0 * g_star)  # the slip cap of xi, per unit overlap
+
+    def fn(d):
+        return kn * max(d, 0.0) ** 1.5
+
+    def kt(d):
+        return 8.0 * g_star * math.sqrt(r_eff * max(d, 0.0))
+
+    def arm(d):
+        return radius - d / k
+
+    def slip(y):  # the contact point's tangential velocity, relative
+        return y[3] + k * arm(y[0]) * y[4]
+
+    # state: delta, d delta/dt, xi, the centres' relative tangential velocity, spin
+    def moving(ft, y):
+        d, v = y[0], y[1]
+        return [v, -fn(d) / m_eff, 0.0, k * ft / mass, arm(d) * ft / inertia]
+
+    def stick(t, y):
+        rate = moving(-kt(y[0]) * y[2], y)
+        rate[2] = slip(y)
+        return rate
+
+    def slide(s):
+        def rhs(t, y):
+            rate = moving(-s * mu * fn(y[0]), y)
+            rate[2] = s * cap_per_delta * y[1]  # xi held at the cap
+            return rate
+        return rhs
+
+    def separated(t, y):
+        return y[0] if t > 0 else 1.0
+    separated.terminal, separated.direction = True, -1
+
+    def reaches_cap(t, y):
+        return abs(y[2]) - cap_per_delta * y[0]
+    reaches_cap.terminal, reaches_cap.direction = True, 1
+
+    def grips(s):
+        def event(t, y):
+            return s * slip(y) - cap_per_delta * y[1]
+        event.terminal, event.direction = True, -1
+        return event
+
+    duration = 3.5 * (m_eff**2 / (r_eff * e_star**2 * vn)) ** 0.2  # > Hertz's 2.87(...)
+    scale = (m_eff * vn**2 / kn) ** 0.4  # the largest overlap, to set the tolerances
+    atol = [1e-12 * scale, 1e-12 * vn, 1e-12 * scale, 1e-12 * vn, 1e-12 * vn / radius]
+    t, y = 0.0, np.array([0.0, vn, 0.0, u0, 0.0])
+    # at delta = 0 the spring would stretch at u0 and the cap grows at cap_per_delta vn
+    sliding = u0 > cap_per_delta * vn
+    slid = 0.0
+    for _ in range(1000):
+        if sliding:
+            # the spring slides the way it is stretched (at the start, the way u0 slips);
+            # while unloading the cap shrinks, so it may slide with u the other way
+            s = float(np.sign(y[2])) if y[2] != 0.0 else 1.0
+            y[2] = s * cap_per_delta * y[0]
+            sol = solve_ivp(slide(s), (t, t + duration), y, events=[separated, grips(s)],
+                            rtol=1e-11, atol=atol, method="DOP853")
+            slid += sol.t[-1] - t
+        else:
+            sol = solve_ivp(stick, (t, t + duration), y, events=[separated, reaches_cap],
+                            rtol=1e-11, atol=atol, method="DOP853")
+        t, y = sol.t[-1], sol.y[:, -1].copy()
+        if sol.t_events[0].size:  # separated
+            return {"dv_t": float(y[3] - u0), "spin_r": float(y[4] * radius),
+                    "vn": float(-y[1]), "slip_fraction": slid / t}
+        sliding = not sliding
+    raise RuntimeError("the stick-slip switch did not settle")
