@@ -21,6 +21,14 @@ def hertz_e_star(a, b) -> float:
                   + (1 - b.poisson_ratio**2) / b.youngs_modulus)
 
 
+def mindlin_g_star(a, b) -> float:
+    """Mindlin's effective shear modulus: 1 / G* = (2 - nu_a)/G_a + (2 - nu_b)/G_b,
+    G = E / (2 (1 + nu)) (Mindlin & Deresiewicz 1953)."""
+    def term(m):
+        return (2 - m.poisson_ratio) * 2 * (1 + m.poisson_ratio) / m.youngs_modulus
+    return 1.0 / (term(a) + term(b))
+
+
 def hertz_impact_time(m_eff, r_eff, e_star, speed) -> float:
     """The duration of an elastic impact at ``speed``: 2.868 (m*^2 / (R* E*^2 v))^(1/5)."""
     return 2.868 * (m_eff**2 / (r_eff * e_star**2 * speed)) ** 0.2

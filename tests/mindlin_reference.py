@@ -27,14 +27,6 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 
-def g_star(a, b) -> float:
-    """Mindlin's effective shear modulus: 1 / G* = (2 - nu_a)/G_a + (2 - nu_b)/G_b,
-    G = E / (2 (1 + nu))."""
-    def term(m):
-        return (2 - m.poisson_ratio) * 2 * (1 + m.poisson_ratio) / m.youngs_modulus
-    return 1.0 / (term(a) + term(b))
-
-
 def oblique_impact(e_star: float, g_star: float, radius: float, mass: float, mu: float,
                    vn: float, u0: float, pair: bool = False) -> dict[str, float]:
     """A sphere of ``radius`` and ``mass`` hitting a plane (or, ``pair``, an identical

@@ -1,6 +1,8 @@
 """The campaign end to end on tiny settings: every executor, resume after a kill, two
 campaigns on one store, and invalid configs."""
 
+import csv
+import io
 import json
 import os
 import re
@@ -10,16 +12,20 @@ import sqlite3
 import subprocess
 import sys
 import time
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import pytest
 from scipy import stats
+from typer.testing import CliRunner
 
 from demcal.calibration import CampaignConfig, load_campaign
+from demcal.cli import app
 from demcal.errors import ConfigError
 from demcal.io.tables import read_toml
 from demcal.materials import Interaction
+from demcal.materials.records import data_dir
 from tests.campaign_cases import (
     PARTICLE_BUDGET,
     TINY,
@@ -28,6 +34,7 @@ from tests.campaign_cases import (
     run_campaign,
     tiny_config,
 )
+from tests.cli_output import cell
 
 
 def _rows(out) -> list[tuple]:
@@ -271,15 +278,6 @@ def test_the_bench_repose_angle_from_photos(tmp_path):
 def test_status_runs_and_materials_on_a_real_campaign(tiny_chain, tmp_path):
     """The reading commands against the store and the library read independently: the
     counts by SQL, the CSV's rows by digest, the material records by tomllib."""
-    import csv
-    import io
-    import tomllib
-
-    from typer.testing import CliRunner
-
-    from demcal.cli import app
-    from demcal.materials.records import data_dir
-
     runner = CliRunner()
     result = runner.invoke(app, ["status", str(tiny_chain)])
     assert result.exit_code == 0, result.output
@@ -287,11 +285,10 @@ def test_status_runs_and_materials_on_a_real_campaign(tiny_chain, tmp_path):
         counts = db.execute("SELECT stage, COUNT(*), SUM(status = 'succeeded') FROM runs "
                             "GROUP BY stage").fetchall()
         digests = {d for (d,) in db.execute("SELECT digest FROM runs")}
-    rows = {line.split("│")[1].strip(): [c.strip() for c in line.split("│")[2:5]]
-            for line in result.stdout.splitlines() if line.count("│") >= 5}
     for stage, total, ok in counts:
-        assert rows[stage][1:] == [str(ok), "0"], (stage, rows.get(stage))
-        assert int(rows[stage][0]) >= total  # planned: a reused run is planned, not stored
+        assert [cell(result.stdout, stage, k) for k in (2, 3)] == [str(ok), "0"], stage
+        # planned: a reused run is planned, not stored
+        assert int(cell(result.stdout, stage, 1)) >= total
     assert "finished: results.json written" in result.stdout
 
     result = runner.invoke(app, ["runs", str(tiny_chain), "--csv"])

@@ -20,7 +20,7 @@ from demcal.engine.state import ParticleState
 from demcal.geometry.walls import Plane
 from demcal.liggghts.deck import Deck
 from demcal.materials import Interaction
-from tests.physics.test_oblique import ALUMINA, ALUMINA_WALL, ANGLES, DT, MU, R, SPEED
+from tests.physics.test_oblique import ALUMINA, ALUMINA_WALL, ANGLES, DT, MU, SPEED, R
 
 
 def _model(e):

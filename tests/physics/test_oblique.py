@@ -34,8 +34,8 @@ from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
 from demcal.geometry.walls import Plane
 from demcal.materials import Interaction, Material, ParticleShape
-from tests.engine_cases import hertz_e_star
-from tests.mindlin_reference import g_star, oblique_impact
+from tests.engine_cases import hertz_e_star, mindlin_g_star
+from tests.mindlin_reference import oblique_impact
 
 R = 2.55e-3
 MU = 0.092
@@ -142,7 +142,7 @@ def test_sticking_and_sliding_impacts_follow_the_mindlin_contact_solved_exactly(
     stiffness 10 % off by 3e-2."""
     s = _bounces(ANGLES, dt=DT / 2)
     m = s.mass[0]
-    e_star, gs = hertz_e_star(ALUMINA, ALUMINA_WALL), g_star(ALUMINA, ALUMINA_WALL)
+    e_star, gs = hertz_e_star(ALUMINA, ALUMINA_WALL), mindlin_g_star(ALUMINA, ALUMINA_WALL)
     for k, angle in enumerate(ANGLES):
         vt, vn = SPEED * math.sin(math.radians(angle)), SPEED * math.cos(math.radians(angle))
         ref = oblique_impact(e_star, gs, R, m, MU, vn, vt)

@@ -15,6 +15,7 @@ from demcal.cli import app
 from demcal.doe.designs import Design
 from demcal.io.export import CalibratedSet
 from demcal.materials import load_material
+from tests.cli_output import cell
 
 runner = CliRunner()
 
@@ -31,18 +32,9 @@ def test_properties_default_is_sn29_beside_its_record():
     assert result.exit_code == 0, result.output
     assert "Soybean SN29" in result.output
     # each figure in its own row and column: the paper's 7.1 mm, 95.1 %, 32.4 MPa
-    assert _cell(result.output, "Equivalent diameter", 1) == "7.122"
-    assert _cell(result.output, "Sphericity", 1) == "95.09"
-    assert _cell(result.output, "Shear modulus", 1) == "32.4"
-
-
-def _cell(table: str, label: str, column: int) -> str:
-    """The cell ``column`` (0: the label) of the rich table row starting with ``label``."""
-    rows = [[c.strip() for c in line.split("│")[1:-1]] for line in table.splitlines()
-            if line.startswith("│")]
-    matches = [r for r in rows if r[0] == label]
-    assert len(matches) == 1, (label, [r[0] for r in rows])
-    return matches[0][column]
+    assert cell(result.output, "Equivalent diameter", 1) == "7.122"
+    assert cell(result.output, "Sphericity", 1) == "95.09"
+    assert cell(result.output, "Shear modulus", 1) == "32.4"
 
 
 def test_properties_json_is_machine_readable_with_units_in_names():
@@ -112,7 +104,7 @@ def test_experiment_table_and_config_options():
                                  "2"])
     assert result.exit_code == 0, result.output
     # atan 0.05 = 2.862 deg plus the 1 mm/s criterion's lag at 0.5 deg/s, 0.09 deg
-    assert float(_cell(result.output, "0", 1)) == pytest.approx(2.862 + 0.090, abs=0.02)
+    assert float(cell(result.output, "0", 1)) == pytest.approx(2.862 + 0.090, abs=0.02)
 
 
 @pytest.mark.parametrize(("args", "message"), [
@@ -220,9 +212,9 @@ def test_doe_analyze_prints_the_papers_anova_and_json():
     result = runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle", *LEVELS])
     assert result.exit_code == 0, result.output
     # the paper's Table 7: model F 56.32, lack of fit F 0.9321, R^2 0.9807
-    assert _cell(result.output, "Model", 4) == "56.32"
-    assert _cell(result.output, "Lack of Fit", 4) == "0.9321"
-    assert _cell(result.output, "B3", 5) == "< 0.0001"
+    assert cell(result.output, "Model", 4) == "56.32"
+    assert cell(result.output, "Lack of Fit", 4) == "0.9321"
+    assert cell(result.output, "B3", 5) == "< 0.0001"
     assert " R² 0.9807 " in " ".join(result.output.split())
     result = runner.invoke(app, ["doe", "analyze", TABLE6, "--response", "angle", *LEVELS,
                                  "--json"])

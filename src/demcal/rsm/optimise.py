@@ -108,23 +108,23 @@ def optimise(surfaces: list[ResponseSurface], goals: list[Goal],
                 cost += g.importance * max(g.high - y, 0.0) / span
         return cost
 
+    targets_only = all(g.kind == "target" for g in goals)
     rng = np.random.default_rng(seed)
     found: list[np.ndarray] = []
     points = [np.zeros(k), *rng.uniform(box[:, 0], box[:, 1], (starts - 1, k))]
     for x0 in points:
-        r = minimize(smooth, np.clip(x0, box[:, 0], box[:, 1]), method="L-BFGS-B",
-                     bounds=box)
-        x = r.x
+        start = np.clip(x0, box[:, 0], box[:, 1])
+        x = minimize(smooth, start, method="L-BFGS-B", bounds=box).x
         # a start that meets every target (to 1e-4 of each goal's range, well inside what
         # L-BFGS-B's stopping rule leaves) is moved along the target surface to the point
         # nearest the centre, so the tie rule below compares like with like
-        if all(g.kind == "target" for g in goals) and smooth(x) < TIE ** 2 * len(goals):
+        if targets_only and smooth(x) < TIE ** 2 * len(goals):
             x = _nearest_centre(surfaces, goals, box, x)
-        elif not all(g.kind == "target" for g in goals):
+        elif not targets_only:
             # minimize / maximize goals that compete: the stand-in's optimum is not D's
             # (it trades the responses linearly, D geometrically), so D itself is climbed
             # from there and from the start (Powell: D is flat where a d is 0 or 1)
-            for y0 in (x, np.clip(x0, box[:, 0], box[:, 1])):
+            for y0 in (x, start):
                 r = minimize(lambda z: -d_overall(z), y0, method="Powell", bounds=box,
                              options={"xtol": 1e-8, "ftol": 1e-12})
                 if d_overall(r.x) > d_overall(x):
