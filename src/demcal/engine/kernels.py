@@ -62,8 +62,8 @@ FORCE_CHUNKS = 4
 # Chunk c's contact list (and wall list) starts LIST_GAP * c places past its first slot: in
 # every row of the lists, chunks (and so threads) then write 512 bytes (bool rows) to 4 KB
 # (float rows) apart. Two cores far apart (this VM's, at times) pass to and fro not only a
-# line both write but, it seems, lines one core's pass draws in ahead of itself: 64 places
-# (one line) left 5 % of the 1,000 box's step there (docs/benchmarks.md). The lists have
+# line both write but, it seems, lines one core's pass draws in ahead of itself: with 64
+# places (one line) apart they cost the 1,000 box's step 5 % on far cores. The lists have
 # LIST_ROOM places more than slots.
 LIST_GAP = 512
 LIST_ROOM = LIST_GAP * (FORCE_CHUNKS + 1)

@@ -1,0 +1,78 @@
+"""An A/B of two versions of the engine on the same case, alternating processes.
+
+Usage: python benchmarks/ab_engine.py OLD_SRC NEW_SRC [--rounds K] [--threads T] [--n N]
+
+OLD_SRC and NEW_SRC are ``src`` folders of two checkouts (for example a ``git worktree`` of
+the commit before a change, and this one). Each round runs the old and then the new engine
+in a fresh process on the box of ``benchmarks/engine.py`` (N beans settled 15,000 untimed
+steps), and times 4 x 1,000 steps; a process reports its best. The table shows each
+round's figures and each version's best over the rounds: on this shared VM one engine's
+speed drifts by tens of per cent within minutes, so only the alternation and the best of
+many rounds resolve a few per cent.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import subprocess
+import sys
+
+CHILD = """
+import sys, time
+sys.path.insert(0, {bench!r})
+import engine
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.engine.simulation import Simulation
+from demcal.engine.state import ParticleState
+from demcal.geometry.walls import Plane
+case = engine.box_case({n}, 15000, 1000)
+model = HertzMindlin((engine.SOY, engine.ACRYLIC), (case.wall_pair, case.particle_pair),
+                     rolling="cdt_relative")
+state = ParticleState.spheres(case.positions, case.radii, case.density)
+walls = [Plane(engine._point(w), w.normal, "acrylic") for w in case.walls]
+sim = Simulation(model, state, walls, dt=case.dt, bounds=case.domain, threads={threads})
+sim.run(15000)
+best = float("inf")
+for _ in range(4):
+    t = time.perf_counter()
+    sim.run(1000)
+    best = min(best, time.perf_counter() - t)
+print(best / (1000 * {n}) * 1e6, sim.contacts())
+"""
+
+
+def _run(src: str, n: int, threads: int) -> tuple[float, int]:
+    here = os.path.dirname(os.path.abspath(__file__))
+    code = CHILD.format(bench=here, n=n, threads=threads)
+    env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, check=True).stdout.split()
+    return float(out[-2]), int(out[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("old_src")
+    parser.add_argument("new_src")
+    parser.add_argument("--rounds", type=int, default=5)
+    parser.add_argument("--threads", type=int, default=1)
+    parser.add_argument("--n", type=int, default=10_000, help="beans in the box")
+    args = parser.parse_args()
+    for src in (args.old_src, args.new_src):
+        if not os.path.isdir(os.path.join(src, "demcal")):
+            parser.error(f"{src}: not a src folder holding demcal/")
+    print(f"box {args.n:,}, {args.threads} thread(s), µs per particle-step")
+    print(f"{'round':>5} {'old':>8} {'new':>8} {'new/old':>8} {'contacts old/new':>18}")
+    best = {"old": float("inf"), "new": float("inf")}
+    for k in range(args.rounds):
+        (a, ca), (b, cb) = (_run(s, args.n, args.threads)
+                            for s in (args.old_src, args.new_src))
+        best["old"], best["new"] = min(best["old"], a), min(best["new"], b)
+        print(f"{k + 1:>5} {a:>8.4f} {b:>8.4f} {b / a:>8.3f} {f'{ca}/{cb}':>18}")
+    print(f"{'best':>5} {best['old']:>8.4f} {best['new']:>8.4f} "
+          f"{best['new'] / best['old']:>8.3f}")
+
+
+if __name__ == "__main__":
+    main()
