@@ -1,4 +1,4 @@
-"""Engine throughput, demcal beside LIGGGHTS, on the same cases (issue 3's benchmark).
+"""Engine throughput, demcal beside LIGGGHTS, on the same cases.
 
 Usage: python benchmarks/engine.py [--quick | --sizes N ...] [--no-liggghts] [--steps N]
 [--settle N] [--repeat K]

@@ -1,4 +1,4 @@
-"""The virtual bench tests beside the paper's tables (docs/validation.md, issue 4).
+"""The virtual bench tests beside the paper's tables (docs/validation.md).
 
 Prints, as markdown tables: Table 1 (drop: rebound height against e), Table 2 (slide angle
 against A2), Table 3 (roll angle against A3), each with the paper's values and the

@@ -21,6 +21,20 @@ def tiny_chain(tmp_path_factory) -> Path:
     return root / "out"
 
 
+# Tests that take seconds, not milliseconds: `pytest -m "not slow"` is the inner loop.
+SLOW_FIXTURES = {"tiny_chain"}  # a whole campaign, built once per session
+
+
+def pytest_collection_modifyitems(config, items):
+    """Markers by where a test lives and what it uses: ``liggghts`` for tests/liggghts/,
+    ``slow`` for the tests that need the tiny campaign."""
+    for item in items:
+        if "liggghts" in Path(str(item.fspath)).parts:
+            item.add_marker(pytest.mark.liggghts)
+        if SLOW_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.slow)
+
+
 @pytest.hookimpl(wrapper=True)
 def pytest_runtest_makereport(item, call):
     """With DEMCAL_NO_SKIPS=1 (CI, which installs every optional tool) a skipped test

@@ -21,11 +21,13 @@ from rich.table import Table
 from typer.core import TyperGroup
 
 from demcal import __version__
+from demcal.doe.designs import DESIGNS
 from demcal.errors import ConfigError, DemcalError
 from demcal.files import check_output_file, check_output_folder
 from demcal.io.display import QUANTITIES, field_name, record_value
 from demcal.materials import (
     MaterialProperties,
+    Summary,
     available_materials,
     builtin_interactions,
     builtin_measurements,
@@ -245,7 +247,7 @@ def experiment(
     """Run a virtual bench test on the SN29 defaults. Further options set contact
     parameters (--e, --A2, --A3, --B1, --B2, --B3 or their field names, e.g.
     --wall-restitution) and config fields (e.g. --lift-speed-m-s 0.01)."""
-    from demcal.experiments import EXPERIMENTS, ContactParameters, replicate_seeds
+    from demcal.experiments import EXPERIMENTS, ContactParameters, run_seeds
     from demcal.io.tables import write_pile_csv
     from demcal.io.vtk import VtkSeries
 
@@ -259,8 +261,7 @@ def experiment(
         _in_range("--seed", seed, 0, MAX_SEED)
         _in_range("--vtk-every", vtk_every, 1, 10**9, "steps")
         test = cls(config)
-        on_liggghts = test.config.engine == "liggghts"
-        if on_liggghts and vtk is not None:
+        if vtk is not None and not test.engine.observers:
             raise ConfigError("--vtk: snapshots are of the built-in engine; with --engine "
                               "liggghts, use --pile-csv for the final pile")
         if pile_csv is not None and name != "repose":
@@ -277,11 +278,12 @@ def experiment(
         else:
             contact = ContactParameters.from_records(test.particle.name, test.wall.name)
         contact = ContactParameters.of({**contact.model_dump(), **params})
-        seeds = [seed] if replicates == 1 else replicate_seeds(seed, replicates)
+        seeds = run_seeds(seed, replicates)
         results = []
         with _progress(not as_json) as watch:
             for k, s in enumerate(seeds):
-                observers = [] if on_liggghts else [watch(f"{name} {k + 1}/{len(seeds)}")]
+                observers = ([watch(f"{name} {k + 1}/{len(seeds)}")] if test.engine.observers
+                             else [])
                 folder = None if vtk is None else vtk if len(seeds) == 1 else \
                     vtk / f"replicate_{k + 1}"
                 if folder is not None:
@@ -379,9 +381,9 @@ def _print_results(name: str, results) -> None:
                            .items())
             console.print(f"seed {r.seed}: by direction (deg) {by}")
     if len(results) > 1:
-        main = [r.values[heads[0]] for r in results]
-        console.print(f"{heads[0]}: mean {float(np.mean(main)):.4g}, std "
-                      f"{float(np.std(main, ddof=1)):.3g} over {len(main)} replicates")
+        main = Summary.of([r.values[heads[0]] for r in results])
+        console.print(f"{heads[0]}: mean {main.mean:.4g}, std {main.std:.3g} over {main.n} "
+                      "replicates")
 
 
 # ---------------------------------------------------------------- design of experiments
@@ -389,42 +391,9 @@ def _print_results(name: str, results) -> None:
 doe_app = typer.Typer(help="Designs of experiments and response-surface analysis.",
                       no_args_is_help=True)
 app.add_typer(doe_app, name="doe")
-_DESIGNS = ("ccd", "face", "inscribed", "box-behnken", "factorial", "three-level",
-            "fractional", "plackett-burman", "lhs", "ascent")
-
-
-def _parse_factors(specs: list[str]):
-    """``NAME=LOW:HIGH`` options as factors; each malformed one named with its reason."""
-    from demcal.doe.designs import Factor
-
-    out = []
-    for spec in specs:
-        name, eq, rng = spec.partition("=")
-        low, colon, high = rng.partition(":")
-        if not (eq and colon):
-            raise ConfigError(f"--factor {spec!r}: expected NAME=LOW:HIGH (numbers; the "
-                              "actual values at coded -1 and +1)")
-        try:
-            lo, hi = float(low), float(high)
-        except ValueError:
-            raise ConfigError(f"--factor {spec!r}: expected NAME=LOW:HIGH with LOW and HIGH "
-                              "numbers") from None
-        name = name.strip()
-        if not name:
-            raise ConfigError(f"--factor {spec!r}: the factor needs a name before '='")
-        if not (math.isfinite(lo) and math.isfinite(hi)):
-            raise ConfigError(f"--factor {spec!r}: LOW and HIGH must be finite numbers")
-        if not hi > lo:
-            raise ConfigError(f"--factor {spec!r}: high {hi:g} must exceed low {lo:g}")
-        if name in (f.name for f in out):
-            raise ConfigError(f"--factor {spec!r}: factor {name!r} is given twice")
-        out.append(Factor(name, lo, hi))
-    return out
-
-
 @doe_app.command("design")
 def doe_design(
-    kind: Annotated[str, typer.Argument(help=", ".join(_DESIGNS))],
+    kind: Annotated[str, typer.Argument(help=", ".join(DESIGNS))],
     factor: Annotated[list[str], typer.Option("--factor", help="NAME=LOW:HIGH, the actual "
                                               "values at coded -1/+1; repeat per factor.")],
     center: Annotated[int, typer.Option(help="Centre points (ccd, box-behnken, factorial).")]
@@ -448,7 +417,7 @@ def doe_design(
     from demcal.doe import designs as dz
 
     with _user_errors():
-        fs = _parse_factors(factor)
+        fs = dz.parse_factors(factor)
         _in_range("--center", center, 0, dz.MAX_CENTER)
         _in_range("--levels", levels, 2, dz.MAX_RUNS)
         _in_range("--samples", samples, 2, dz.MAX_RUNS)
@@ -458,26 +427,8 @@ def doe_design(
             _in_range("--seed", seed, 0, MAX_SEED)
         if out is not None:
             check_output_file(out, "--out")
-        makers = {
-            "ccd": lambda: dz.central_composite(fs, "rotatable", center, alpha, blocks),
-            "face": lambda: dz.central_composite(fs, "face", center, alpha, blocks),
-            "inscribed": lambda: dz.central_composite(fs, "inscribed", center, alpha, blocks),
-            "box-behnken": lambda: dz.box_behnken(fs, center),
-            "factorial": lambda: dz.full_factorial(fs, 0 if augment else center),
-            "three-level": lambda: dz.three_level_factorial(fs, center),
-            "fractional": lambda: dz.fractional_factorial(fs, generator),
-            "plackett-burman": lambda: dz.plackett_burman(fs),
-            "lhs": lambda: dz.latin_hypercube(fs, samples, seed or 0),
-            "ascent": lambda: dz.steepest_ascent(fs, levels),
-        }
-        if kind not in makers:
-            raise ConfigError(f"design {kind!r}: allowed {', '.join(_DESIGNS)}")
-        if augment and kind not in ("factorial", "fractional"):
-            raise ConfigError(f"--augment: applies to factorial and fractional designs, not "
-                              f"{kind!r}")
-        d = makers[kind]()
-        if augment:
-            d = dz.augment_axial(d, alpha, center)
+        d = dz.make_design(kind, fs, center, alpha, blocks, generator, levels, samples,
+                           seed or 0, augment)
         if seed is not None:
             d = d.randomized(seed)
         if out is not None:
@@ -514,7 +465,7 @@ def doe_analyze(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
 ) -> None:
     """Fit a response surface and print its ANOVA as Design-Expert does."""
-    from demcal.doe.designs import Design, Factor
+    from demcal.doe.designs import Design, factors_of_columns, parse_factors
     from demcal.io.tables import read_csv_columns
     from demcal.rsm.model import fit_response_surface, reduce_model
 
@@ -530,9 +481,7 @@ def doe_analyze(
             if name not in cols:
                 raise ConfigError(f"{runs}: no column {name!r} (columns: {', '.join(cols)})")
         skip = {response, block, "std", "run"}
-        fs = _parse_factors(factor) if factor else [
-            Factor(c, float(cols[c].min()), float(cols[c].max())) for c in cols
-            if c not in skip and not c.endswith("_coded")]
+        fs = parse_factors(factor) if factor else factors_of_columns(cols, skip)
         for f in fs:
             if f.name not in cols:
                 raise ConfigError(f"{runs}: no column {f.name!r} for --factor")
@@ -593,6 +542,10 @@ def calibrate(
                                                   "simulation.")] = None,
     dask_timeout_s: Annotated[float | None, typer.Option(
         help="Dask: seconds to wait for the scheduler (default: the config's, 30).")] = None,
+    check: Annotated[bool, typer.Option("--check", help="Check the whole campaign (config, "
+                                        "bench data, photos, every test's set-up, the store "
+                                        "to resume) and stop; nothing is run or "
+                                        "written.")] = False,
 ) -> None:
     """Run the whole calibration chain; run it again to resume where it stopped."""
     import logging
@@ -624,6 +577,10 @@ def calibrate(
         check_output_folder(out, "--out")
         campaign = Campaign(cfg, out, None)
         campaign.check()  # the whole campaign, before a folder or a worker is made
+        if check:
+            console.print(f"campaign checked: {config or 'the built-in SN29 campaign'} on "
+                          f"engine {cfg.engine}, nothing run")
+            return
         logger, handler, pool = logging.getLogger("demcal.calibration"), None, None
         try:
             with _interruptible(out) as stop:
@@ -717,39 +674,41 @@ def _stage_bars():
         yield progress
 
 
-def _print_campaign(results: dict, out: Path) -> None:
-    t = Table(title=f"calibrated parameters ({results['material']} on "
-              f"{results['wall_material']})")
+def _print_campaign(results, out: Path) -> None:
+    """The calibrated set, its verification and how well the repose angle pins it."""
+    t = Table(title=f"calibrated parameters ({results.material} on {results.wall_material})")
     for col in ("pair", "restitution", "static friction", "rolling friction"):
         t.add_column(col, justify="right")
-    for key, label in (("particle_wall", "particle-wall (e, A2, A3)"),
-                       ("particle_particle", "particle-particle (B1, B2, B3)")):
-        v = results[key]
-        t.add_row(label, _fmt(v["restitution"]), _fmt(v["static_friction"]),
-                  _fmt(v["rolling_friction"]))
+    for v, label in ((results.particle_wall, "particle-wall (e, A2, A3)"),
+                     (results.particle_particle, "particle-particle (B1, B2, B3)")):
+        t.add_row(label, _fmt(v.restitution), _fmt(v.static_friction),
+                  _fmt(v.rolling_friction))
     console.print(t)
-    ver = results.get("verification")
+    ver = results.verification
     if ver:
-        ci = ver.get("ci95_deg")
+        ci = ver.ci95_deg
         interval = (f", 95 % interval {ci[0]:.2f}-{ci[1]:.2f} (target "
-                    f"{'inside' if ver['target_in_ci'] else 'OUTSIDE'})"
-                    if ver.get("std_deg") is not None else "")
-        console.print(f"repose verification, {len(ver['replicates_deg'])} fresh piles: mean "
-                      f"{ver['mean_deg']:.2f} deg{interval} against {ver['target_deg']:g} deg; "
-                      f"per-pile mean relative error {ver['mean_relative_error_percent']:.2f} %")
-    particle = results.get("stages", {}).get("particle", {})
-    ref, u = particle.get("refinement"), particle.get("uncertainty")
+                    f"{'inside' if ver.target_in_ci else 'OUTSIDE'})"
+                    if ver.std_deg is not None else "")
+        console.print(f"repose verification, {len(ver.replicates_deg)} fresh piles: mean "
+                      f"{ver.mean_deg:.2f} deg{interval} against {ver.target_deg:g} deg; "
+                      f"per-pile mean relative error {ver.mean_relative_error_percent:.2f} %")
+    particle = results.stages.particle
+    ref = particle.refinement if particle else None
+    u = particle.uncertainty if particle else None
     if u:
-        b3 = u["rolling_friction_interval"]
-        console.print(f"model at the set: {u['predicted_deg']:.2f} deg, 95 % interval "
-                      f"{u['ci95_deg'][0]:.2f}-{u['ci95_deg'][1]:.2f}; B3 consistent with the "
+        b3 = u.rolling_friction_interval
+        console.print(f"model at the set: {u.predicted_deg:.2f} deg, 95 % interval "
+                      f"{u.ci95_deg[0]:.2f}-{u.ci95_deg[1]:.2f}; B3 consistent with the "
                       f"target: {b3[0]:.4g}-{b3[1]:.4g} (B1, B2 held)")
-    if ref and not ref["met"]:
-        console.print(f"[yellow]the particle budget ({ref['budget']} simulations) was spent "
-                      f"before the interval reached ±{ref['tolerance_deg']:g} deg (it is "
-                      f"±{ref['half_width_deg']:.2f}): raise \\[particle] budget to narrow it")
-    console.print(f"{results['simulations']} simulations ({results['reused_runs']} reused), "
-                  f"{results['wall_time_s']:.0f} s; results in {out / 'results.json'}")
+    if ref and not ref.met:
+        console.print(f"[yellow]the particle budget ({ref.budget} simulations) was spent "
+                      f"before the interval reached ±{ref.tolerance_deg:g} deg (it is "
+                      f"±{ref.half_width_deg:.2f}): raise \\[particle] budget to narrow it")
+    n = results.runs
+    console.print(f"{n.distinct} distinct simulations ({n.simulated} simulated now, "
+                  f"{n.reused} reused from the store), {n.wall_time_s:.0f} s; results in "
+                  f"{out / 'results.json'}")
 
 
 @app.command("report")
@@ -847,8 +806,9 @@ def measure(
             row.update(height_mm=r.height_mm, base_width_mm=r.base_width_mm)
         rows.append(row)
     angles = [r.angle_deg for _, r in measured]
-    summary = {"n": len(angles), "mean_deg": float(np.mean(angles)) if angles else None,
-               "std_deg": float(np.std(angles, ddof=1)) if len(angles) > 1 else None}
+    stats = Summary.of(angles) if angles else None
+    summary = {"n": len(angles), "mean_deg": stats.mean if stats else None,
+               "std_deg": stats.std if stats else None}
     if plot is not None and measured:
         with _user_errors():
             try:

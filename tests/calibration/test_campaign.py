@@ -36,6 +36,8 @@ from tests.campaign_cases import (
 )
 from tests.cli_output import cell
 
+pytestmark = pytest.mark.slow
+
 
 def _rows(out) -> list[tuple]:
     with sqlite3.connect(out / "runs.sqlite") as db:
@@ -64,8 +66,9 @@ def test_whole_chain_end_to_end_and_resumed(tiny_chain, tmp_path):
     particle = results["stages"]["particle"]
     # the particle stage keeps to its budget (30), verification included
     assert particle["simulations"] == PARTICLE_BUDGET
-    assert results["simulations"] == len(_rows(out)) == WALL_RUNS + PARTICLE_BUDGET
-    assert results["wall_time_s"] > 0
+    runs = results["runs"]
+    assert runs["simulated"] == runs["distinct"] == len(_rows(out)) == WALL_RUNS + PARTICLE_BUDGET
+    assert runs["wall_time_s"] > 0
     _common_seeds_and_fresh_verification(particle, v)
     # collapsed piles are left out of the fit, each with its reason
     excluded = particle["excluded"]
@@ -97,9 +100,12 @@ def test_whole_chain_end_to_end_and_resumed(tiny_chain, tmp_path):
     assert {p.materials for p in pairs} == {("acrylic", "soybean_sn29"),
                                             ("soybean_sn29", "soybean_sn29")}
     again = run_campaign(tiny_config(tmp_path, wall_only=False), out)
-    assert again["simulations"] == 0
-    assert again["reused_runs"] == results["simulations"] + results["reused_runs"]
-    assert again["particle_particle"] == results["particle_particle"]
+    # resumed on a finished store: nothing simulated, every run reused, and the results
+    # still rest on all of them
+    assert again.runs.simulated == 0
+    assert again.runs.reused == runs["simulated"] + runs["reused"]
+    assert again.runs.distinct == runs["distinct"] == len(_rows(out))
+    assert again.particle_particle.model_dump() == results["particle_particle"]
     # every repose run kept its final pile, for the report
     repose = [d for d, in sqlite3.connect(out / "runs.sqlite").execute(
         "SELECT digest FROM runs WHERE experiment = 'repose'")]
@@ -129,11 +135,11 @@ def test_the_paper_method_is_the_single_run_chain(tmp_path):
         "static_friction = [0.30, 0.60]", "static_friction = [0.40, 0.70]").replace(
         "rolling_friction = [0.05, 0.35]", "rolling_friction = [0.10, 0.40]"))
     results = run_campaign(path, tmp_path / "out")
-    particle = results["stages"]["particle"]
-    assert particle["method"] == "paper" and "refinement" not in particle
-    assert results["simulations"] == WALL_RUNS + 5 + 16 + 2
-    runs = particle["runs"]
-    assert len(runs) == 16 and len({r["seed"] for r in runs}) == 16
+    particle = results.stages.particle
+    assert particle.method == "paper" and particle.refinement is None
+    assert results.runs.simulated == WALL_RUNS + 5 + 16 + 2
+    runs = particle.runs
+    assert len(runs) == 16 and len({r.seed for r in runs}) == 16
     path.write_text('[particle]\nmethod = "paper"\nreplicates = 3\n')
     with pytest.raises(ConfigError, match="the paper method runs each point once"):
         load_campaign(path)
@@ -145,14 +151,14 @@ def test_the_whole_chain_on_worker_processes_matches_serial(tiny_chain, tmp_path
     pool = run_campaign(tiny_config(tmp_path, wall_only=False), tmp_path / "pool", "processes",
                         workers=2)
     for key in ("particle_wall", "particle_particle", "verification"):
-        assert pool[key] == serial[key]
+        assert getattr(pool, key).model_dump() == serial[key]
 
 
 def test_a_local_dask_cluster_of_two_workers_matches_serial(tmp_path):
     serial = run_campaign(tiny_config(tmp_path), tmp_path / "serial")
     dask = run_campaign(tiny_config(tmp_path), tmp_path / "dask", "dask", workers=2)
-    assert dask["particle_wall"] == serial["particle_wall"]
-    assert dask["simulations"] == serial["simulations"] == WALL_RUNS
+    assert dask.particle_wall == serial.particle_wall
+    assert dask.runs.simulated == serial.runs.simulated == WALL_RUNS
 
 
 def test_a_material_derived_from_bench_measurements(tmp_path):
@@ -163,8 +169,8 @@ def test_a_material_derived_from_bench_measurements(tmp_path):
                     + TINY.format(skip='skip = ["particle"]', target=TINY_TARGET))
     results = run_campaign(path, tmp_path / "out")
     assert (tmp_path / "out" / "material.toml").exists()
-    assert results["simulations"] == WALL_RUNS
-    assert 0.3 < results["particle_wall"]["restitution"] < 0.7
+    assert results.runs.simulated == WALL_RUNS
+    assert 0.3 < results.particle_wall.restitution < 0.7
 
 
 def _cli(config, out) -> subprocess.Popen:
@@ -192,8 +198,9 @@ def test_resume_after_sigkill_loses_and_repeats_nothing(tmp_path):
     results = run_campaign(config, out)
     after = _rows(out)
     assert len(after) == len({d for d, _ in after}) == WALL_RUNS
-    assert results["simulations"] == WALL_RUNS - len(before)
-    assert results["reused_runs"] >= len(before)
+    assert results.runs.simulated == WALL_RUNS - len(before)
+    assert results.runs.reused >= len(before)
+    assert results.runs.distinct == WALL_RUNS
 
 
 def test_two_campaigns_on_one_store(tmp_path):
@@ -205,7 +212,8 @@ def test_two_campaigns_on_one_store(tmp_path):
     rows = _rows(out)
     assert len(rows) == WALL_RUNS and all(s == "succeeded" for _, s in rows)
     results = json.loads((out / "results.json").read_text())
-    assert results["particle_wall"] == run_campaign(config, tmp_path / "alone")["particle_wall"]
+    alone = run_campaign(config, tmp_path / "alone")
+    assert results["particle_wall"] == alone.particle_wall.model_dump()
 
 
 @pytest.mark.parametrize(("text", "message"), [
@@ -268,7 +276,7 @@ def test_the_bench_repose_angle_from_photos(tmp_path):
     path.write_text(f"{skip}\n[targets]\nrepose_photos = {[str(p) for p in photos]!r}\n"
                     .replace("'", '"'))
     results = run_campaign(path, tmp_path / "out")
-    assert results["targets"]["repose_angle_deg"] == pytest.approx(22.0, abs=0.3)
+    assert results.targets["repose_angle_deg"] == pytest.approx(22.0, abs=0.3)
     bad = tmp_path / "bad.toml"
     bad.write_text('[targets]\nrepose_angle_deg = 22.5\nrepose_photos = ["a.jpg"]\n')
     with pytest.raises(ConfigError, match="repose_angle_deg or repose_photos, not both"):

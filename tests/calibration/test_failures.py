@@ -49,7 +49,7 @@ def test_a_run_that_fails_once_is_retried_and_one_that_fails_twice_stops_the_sta
     monkeypatch.setattr(ex, "run_task", flaky)
     campaign = _campaign(tmp_path, WALL_STAGES_BUT_DROP + DROP_SWEEP)
     results = campaign.run()
-    assert results["simulations"] == DROP_RUNS and set(calls.values()) == {2}
+    assert results.runs.simulated == DROP_RUNS and set(calls.values()) == {2}
     assert all(r.status == "succeeded" and r.attempts == 2 for r in campaign.store.runs())
 
     monkeypatch.setattr(ex, "run_task", lambda task: (None, 0.0, "broken: always", {}))

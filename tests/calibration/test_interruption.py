@@ -17,8 +17,9 @@ import pytest
 
 from tests.campaign_cases import WALL_RUNS, run_campaign, tiny_config
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(),
-                                reason="reads the process table from /proc (Linux)")
+pytestmark = [pytest.mark.slow,
+              pytest.mark.skipif(not Path("/proc/self/stat").exists(),
+                                 reason="reads the process table from /proc (Linux)")]
 
 
 def _table() -> dict[int, tuple[int, str]]:
@@ -106,5 +107,5 @@ def test_sigterm_stops_the_workers_keeps_the_store_and_it_resumes(tmp_path):
     assert 4 <= kept < WALL_RUNS, "stopped too late to test a resume"
     results = run_campaign(config, out)
     assert _stored(out) == WALL_RUNS
-    assert results["simulations"] == WALL_RUNS - kept  # nothing stored is run again
-    assert results["reused_runs"] >= kept
+    assert results.runs.simulated == WALL_RUNS - kept  # nothing stored is run again
+    assert results.runs.reused >= kept and results.runs.distinct == WALL_RUNS

@@ -6,6 +6,8 @@ import pytest
 
 from demcal.experiments import ContactParameters, CylinderLiftReposeTest, PileNotSettledError
 
+pytestmark = pytest.mark.slow
+
 PAPER = ContactParameters()  # the paper's final parameters (B1 0.35, B2 0.30, B3 0.074)
 
 

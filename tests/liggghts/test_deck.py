@@ -52,7 +52,8 @@ def test_rolling_laws_map_to_liggghts_names(rolling, name):
 
 
 def test_what_liggghts_refuses_is_refused_before_any_run():
-    with pytest.raises(ConfigError, match=r"rolling_model = 'standard'.*epsd, epsd2"):
+    with pytest.raises(ConfigError, match=r"rolling_model = 'standard': engine = 'liggghts' "
+                                         r"runs epsd, cdt_relative, epsd2"):
         check_model(DropTest().model(PAPER))  # the built-in default: EDEM's standard law
     with pytest.raises(ConfigError, match=r"restitution of acrylic-soybean_sn29 = 0.05: "
                                           r"LIGGGHTS needs 0.05 < e <= 1"):
@@ -234,7 +235,8 @@ def test_campaign_config_on_liggghts():
     cfg = CampaignConfig(engine="liggghts", mpi_ranks=2)
     assert cfg.experiment_config("repose")["engine"] == "liggghts"
     assert cfg.experiment_config("drop")["mpi_ranks"] == 2
-    with pytest.raises(ValidationError, match=r"wall.restitution.start = 0.05: LIGGGHTS needs"):
+    with pytest.raises(ValidationError, match=r"wall.restitution.start = 0.05: engine = "
+                                              r"'liggghts' needs restitution > 0.05"):
         CampaignConfig(engine="liggghts",
                        wall={"restitution": {"start": 0.05, "stop": 0.6, "step": 0.05}})
     with pytest.raises(ValidationError, match="mpi_ranks = 2: MPI is for engine"):

@@ -10,6 +10,7 @@ import sqlite3
 import numpy as np
 import pytest
 
+from demcal.engine.simulation import time_step
 from demcal.experiments import (
     ContactParameters,
     CylinderLiftReposeTest,
@@ -19,7 +20,6 @@ from demcal.experiments import (
     PileNotSettledError,
 )
 from demcal.liggghts import LiggghtsError, LiggghtsNotFoundError, version
-from demcal.liggghts.deck import time_step
 from tests.campaign_cases import WALL_RUNS, run_campaign, tiny_config
 
 PAPER = ContactParameters()
@@ -47,7 +47,7 @@ def test_liggghts_own_error_is_in_demcals(liggghts):
     """A bad parameter that only LIGGGHTS checks: its ERROR line is the message."""
     test = DropTest(engine="liggghts")
     state, plate, *_ = test._setup()
-    deck = test._deck(PAPER, state, [plate], (0.0, 0.0, -9.81))
+    deck = test._start(PAPER, state, [plate], (0.0, 0.0, -9.81))
     deck.lines = [ln.replace("poissonsRatio peratomtype 0.23", "poissonsRatio peratomtype 0.7")
                   for ln in deck.lines]
     deck.run(10)
@@ -66,7 +66,7 @@ def test_drop_restitution_converges_to_the_input_as_the_step_shrinks(liggghts):
     # the apex of the free flight: h = e_measured^2 H, exactly (same flight either side)
     h = coarse.values["rebound_height_mm"]
     assert h == pytest.approx(coarse.values["restitution"] ** 2 * 100.0, rel=1e-3)
-    dt = time_step(test.model(PAPER), test._setup()[0], None)
+    dt, _ = time_step(test.model(PAPER), test._setup()[0])
     fine = DropTest(engine="liggghts", release_height_mm=100.0, time_step_s=dt / 10).run(PAPER)
     assert fine.values["restitution"] == pytest.approx(0.474, rel=0.005)
     builtin = DropTest(rolling_model="epsd", release_height_mm=100.0).run(PAPER)
@@ -95,6 +95,7 @@ def test_onsets_match_demcals_engine_and_atan_mu(liggghts, cls, key, config, exp
     assert lg.values[key] == pytest.approx(expected, abs=0.35)  # + the lag of 4 deg/s
 
 
+@pytest.mark.slow
 def test_repose_on_liggghts_keeps_the_protocol(liggghts):
     test = CylinderLiftReposeTest(engine="liggghts", **TINY_REPOSE)
     params = PAPER.model_copy(update={"rolling_friction": 0.3, "static_friction": 0.6})
@@ -118,20 +119,21 @@ def test_a_pile_that_does_not_settle_keeps_its_positions(liggghts):
     assert err.value.position.shape[0] > 100
 
 
+@pytest.mark.slow
 def test_a_dask_campaign_runs_liggghts_tasks(liggghts, tmp_path):
     """The wall stages of the tiny campaign on LIGGGHTS, two dask workers; every stored run
     names LIGGGHTS' version."""
     config = tiny_config(tmp_path)
     config.write_text('engine = "liggghts"\n' + config.read_text())
     result = run_campaign(config, tmp_path / "out", "dask", workers=2)
-    assert result["simulations"] == WALL_RUNS
-    assert result["engine_version"].startswith(version())
+    assert result.runs.simulated == result.runs.distinct == WALL_RUNS
+    assert result.engine_version.startswith(version())
     with sqlite3.connect(tmp_path / "out" / "runs.sqlite") as db:
         engines = {row[0] for row in db.execute("SELECT engine_version FROM runs")}
-    assert engines == {result["engine_version"]}
+    assert engines == {result.engine_version}
     # the calibrated wall parameters are those of LIGGGHTS' own curves: e from its drops
     # (which rebound lower at this step) comes out above demcal's
-    assert result["particle_wall"]["restitution"] > 0.474
+    assert result.particle_wall.restitution > 0.474
 
 
 def test_a_campaign_refuses_what_liggghts_cannot_run_before_any_run(liggghts, tmp_path):

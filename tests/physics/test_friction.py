@@ -67,12 +67,13 @@ def test_cdt_rolling_torque_weakens_with_a_spin_about_the_contact_normal():
 
 
 def test_cdt_torque_is_normalised_by_the_full_relative_spin():
-    from demcal.engine import kernels
+    from demcal.engine.contact_law import rolling_torque
+    from demcal.engine.layout import ROLL_CDT
 
     mu_r, f_el, r_eff = 0.1, 2.0, 1e-3
     wi, wj, n = (0.0, 3.0, 4.0), (0.0, 0.0, 0.0), (0.0, 0.0, 1.0)
-    out = kernels.rolling_torque(kernels.ROLL_CDT, mu_r, f_el, f_el, 1e-6, r_eff, r_eff,
-                                 r_eff, *n, *wi, *wj, 0.0, 0.0, 0.0, 0.0, 0.0, 1e-5)
+    out = rolling_torque(ROLL_CDT, mu_r, f_el, f_el, 1e-6, r_eff, r_eff, r_eff, *n, *wi, *wj,
+                         0.0, 0.0, 0.0, 0.0, 0.0, 1e-5)
     # tau_i = -mu_r F_el R* (w_r - (w_r.n) n)/|w_r| = -2e-4 (0, 3, 0)/5
     assert out[:3] == pytest.approx((0.0, -mu_r * f_el * r_eff * 3 / 5, 0.0), rel=1e-12)
     assert out[3:6] == pytest.approx((0.0, mu_r * f_el * r_eff * 3 / 5, 0.0), rel=1e-12)

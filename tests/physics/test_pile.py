@@ -1,6 +1,7 @@
 """A settled 500-bean bed with epsd rolling resistance comes to rest instead of creeping."""
 
 import numpy as np
+import pytest
 
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.engine.insertion import CylinderRegion, SizeDistribution, insert_spheres
@@ -8,6 +9,8 @@ from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
 from demcal.geometry.walls import Cylinder, Plane
 from demcal.materials import load_interaction, load_material
+
+pytestmark = pytest.mark.slow
 
 
 def _settle(rolling: str) -> tuple[float, float]:

@@ -150,7 +150,7 @@ def test_moving_wall_with_time_dependent_velocity_lifts_a_sphere():
     t_end = 0.2
     sim.run(round(t_end / sim.dt))
     t = sim.time
-    assert sim._walls[1][0, 2] == pytest.approx(a * t**2 / 2, rel=1e-9)
+    assert sim._walls.geom[0, 2] == pytest.approx(a * t**2 / 2, rel=1e-9)
     assert sim.state.velocity[0, 2] == pytest.approx(a * t, rel=0.01)
     # the overlap grows with the load m (g + a): the sphere sits slightly lower
     assert sim.state.position[0, 2] - z0 == pytest.approx(a * t**2 / 2, abs=2e-5)

@@ -60,7 +60,9 @@ def test_every_section_holds_the_campaigns_numbers(report):
     for pile in particle["excluded"]:
         assert f"{pile['angle_deg']:.4g}" in text
     assert "nearest the design centre" in text
-    assert f"{results['simulations']} simulations run" in text
+    n = results["runs"]
+    assert (f"rest on {n['distinct']} distinct simulations; the last invocation simulated "
+            f"{n['simulated']} and reused {n['reused']}") in text
     stage = results["stages"]["wall_restitution"]
     assert stage["equation"] in text and f"{stage['r2']:.5f}" in text
     # ANOVA rows and fit statistics, the ranked optimisation solutions
@@ -155,6 +157,7 @@ def _browser():
     return webdriver.Chrome(service=Service(driver), options=options), None
 
 
+@pytest.mark.browser
 def test_the_page_renders_in_headless_chromium(report, tmp_path):
     browser, why = _browser()
     if browser is None:

@@ -14,7 +14,6 @@ nobody may write (``/sys``, where even root cannot create files).
 
 from __future__ import annotations
 
-import json
 import os
 import signal
 from dataclasses import dataclass, field
@@ -510,9 +509,14 @@ def test_bad_input_is_refused_in_one_line_before_any_work(case, tmp_path, hostil
         (tmp_path / name).write_text(_fill(text, tmp_path, hostile))
     if case.id == "report-store-garbage":  # a finished-looking folder with a damaged store
         (tmp_path / "o").mkdir()
-        (tmp_path / "o" / "results.json").write_text(json.dumps(
-            {"complete": False, "config": {}, "stages": {}, "particle_wall": {},
-             "particle_particle": {}}))
+        from demcal.calibration.results import CampaignResult
+
+        pair = {"restitution": 0.5, "static_friction": 0.5, "rolling_friction": 0.05}
+        CampaignResult(complete=False, material="soybean_sn29", wall_material="acrylic",
+                       targets={}, stages={}, executor="serial", config={},
+                       particle_wall=pair, particle_particle=pair,
+                       runs={"distinct": 0, "simulated": 0, "reused": 0, "wall_time_s": 0.0}
+                       ).write(tmp_path / "o")
         (tmp_path / "o" / "runs.sqlite").write_bytes(b"\x00garbage" * 512)
     args = [_fill(a, tmp_path, hostile) for a in case.args]
 

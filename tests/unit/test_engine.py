@@ -5,7 +5,9 @@ import numpy as np
 import pytest
 
 from demcal.contact.hertz_mindlin import HertzMindlin, damping_beta
-from demcal.engine import kernels
+from demcal.engine import layout
+from demcal.engine.layout import CellGrid, ChunkBuffers, Spheres, Tables
+from demcal.engine.pairs import build_neighbours, contact_scratch, particle_forces
 from demcal.engine.simulation import (
     Simulation,
     UnstableSimulationError,
@@ -26,20 +28,20 @@ def _forces(sim, brute):
     n = s.n
     force, torque = np.zeros((n, 3)), np.zeros((n, 3))
     flags = np.zeros(3, np.int64)
-    spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass, s.material_type,
-               s.body)
-    pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction, t.rolling_model,
-            t.rolling_damping)
+    spheres = Spheres(s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
+                      s.material_type, s.body)
+    pair = Tables(t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
+                  t.rolling_model, t.rolling_damping)
     grid = sim._grid
     if brute:  # one cell holding everything: every pair is a candidate
-        grid = (1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
-    book = kernels.build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid,
-                                    pair_book(n), pair_book(n, 1))
-    buffers = tuple(np.zeros_like(a) for a in sim._pairs[2])
-    kernels.particle_forces(spheres, pair, book, kernels.contact_scratch(n, book[1].size),
-                            sim.dt, force, torque, 0.5, flags, buffers, True)
-    assert flags[0] == kernels.OK
-    start, partners, _, touch = book[:4]
+        grid = CellGrid(1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))
+    book = build_neighbours(s.position, s.radius, s.body, 0.3 * RADIUS, grid, pair_book(n),
+                            pair_book(n, 1))
+    buffers = ChunkBuffers(*(np.zeros_like(a) for a in sim._pairs.buffers))
+    particle_forces(spheres, pair, book, contact_scratch(n, book.nbr.size), sim.dt, force,
+                    torque, 0.5, flags, buffers, True)
+    assert flags[0] == layout.OK
+    start, partners, touch = book.start, book.nbr, book.touch
     rows = np.repeat(np.arange(n), np.diff(start))
     pairs = {(int(rows[q]), int(partners[q])) for q in np.nonzero(touch[:start[-1]])[0]}
     return force, torque, pairs
@@ -87,8 +89,9 @@ def test_serial_and_parallel_pair_loops_give_the_same_bits(monkeypatch):
 def test_a_team_of_threads_and_two_regions_per_step_give_the_serial_bits(monkeypatch,
                                                                          floor_speed):
     """On two threads, spheres only with walls still run as a team over the steps between
-    list rebuilds (``kernels.team_steps``); a moving wall takes the two parallel regions per
-    step. Both, cut into calls of 149 steps, give the serial run's bits, wall loads too."""
+    list rebuilds (``demcal.engine.steps.team_steps``); a moving wall takes the two
+    parallel regions per step. Both, cut into calls of 149 steps, give the serial run's
+    bits, wall loads too."""
     from demcal.engine import simulation
 
     monkeypatch.setattr(simulation, "PARALLEL_MIN_SPHERES", 1)
@@ -251,10 +254,11 @@ def test_a_full_pair_book_grows_without_changing_a_bit():
         sim = Simulation(model(mu_s=0.4, mu_r=0.05, rolling="epsd"), random_cluster(), [],
                          gravity=(0, 0, -9.81))
         if tight:
-            sim._pairs = (pair_book(sim.state.n, 0), pair_book(sim.state.n, 0), *sim._pairs[2:])
+            sim._pairs = sim._pairs._replace(book=pair_book(sim.state.n, 0),
+                                             spare=pair_book(sim.state.n, 0))
         sim.run(400)
         runs.append((sim.state.position.copy(), sim.state.angular_velocity.copy(),
-                     sim._pairs[0][1].size))
+                     sim._pairs.book.nbr.size))
     assert runs[1][2] > 64  # it grew
     assert np.array_equal(runs[0][0], runs[1][0])
     assert np.array_equal(runs[0][1], runs[1][1])
@@ -270,6 +274,7 @@ def test_fine_mesh_overflows_the_wall_candidates_with_a_clear_error():
         sim.run(2)
 
 
+@pytest.mark.slow
 def test_compiling_and_cache_loading_processes_give_the_same_bits(tmp_path):
     """A process that compiles the kernels and one that loads them from numba's cache run
     the same simulation to the same bits (fast-math contraction once broke this)."""
@@ -307,3 +312,42 @@ def test_particle_contacts_name_each_pair_once_with_its_hertz_force():
     hertz = 4.0 / 3.0 * e_star * np.sqrt(0.5 * RADIUS) * delta ** 1.5
     assert np.allclose(c.force, [[-hertz, 0.0, 0.0]] * 2, rtol=1e-9, atol=1e-12 * hertz)
     assert sim.contacts() == 2
+
+
+def test_an_edit_of_any_engine_file_reaches_kernels_cached_before_it(tmp_path):
+    """numba keys a cached function to its own file, but a kernel freezes the constants and
+    inlines the functions of the engine's other files. The engine's cache is keyed to all of
+    its sources: a kernel of ``integrate.py`` compiled and cached, then ``layout.py``'s
+    TOO_FAST flag edited in a copy of the package, and a new process reports the new flag
+    (numba's own key would load the stale code and report the old one)."""
+    import os
+    import re
+    import shutil
+    import subprocess
+    import sys
+
+    import demcal
+
+    src = tmp_path / "src"
+    shutil.copytree(os.path.dirname(demcal.__file__), src / "demcal",
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    script = ("import numpy as np\n"
+              "from demcal.engine.integrate import bad_sphere\n"
+              "flags = np.zeros(3, np.int64)\n"
+              "bad_sphere(np.array([[1e3, 0.0, 0.0]]), np.zeros((1, 3)), np.array([-1]), 1.0,\n"
+              "           flags)\n"
+              "print(flags[0])\n")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "cache"), "PYTHONPATH": str(src)}
+
+    def flag() -> int:
+        return int(subprocess.run([sys.executable, "-c", script], env=env, cwd=tmp_path,
+                                  text=True, capture_output=True, check=True).stdout)
+
+    assert flag() == layout.TOO_FAST
+    assert flag() == layout.TOO_FAST  # loaded from the cache
+    path = src / "demcal" / "engine" / "layout.py"
+    text, count = re.subn(r"^TOO_FAST = \d+$", "TOO_FAST = 77", path.read_text(), flags=re.M)
+    assert count == 1
+    path.write_text(text)
+    assert flag() == 77
+    assert len(list((tmp_path / "cache").glob("demcal-engine-*"))) == 2

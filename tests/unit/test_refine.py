@@ -57,6 +57,7 @@ def test_the_interval_of_the_mean_is_statsmodels_ols_interval():
     assert got.df == ols.df_resid
 
 
+@pytest.mark.slow
 def test_refinement_stops_within_tolerance_and_its_interval_covers_the_truth():
     """20 independent refinements of a quadratic with Gaussian noise of 2.5: each stops on
     the tolerance (not the budget); the 95 % interval at its solution covers the true mean

@@ -5,7 +5,8 @@ store that makes it resumable, through a serial, process-pool or Dask executor."
 from demcal.calibration.campaign import Campaign, CampaignError
 from demcal.calibration.config import CampaignConfig, load_campaign
 from demcal.calibration.executors import make_executor
+from demcal.calibration.results import CampaignResult
 from demcal.calibration.store import RunStore
 
-__all__ = ["Campaign", "CampaignConfig", "CampaignError", "RunStore", "load_campaign",
-           "make_executor"]
+__all__ = ["Campaign", "CampaignConfig", "CampaignError", "CampaignResult", "RunStore",
+           "load_campaign", "make_executor"]

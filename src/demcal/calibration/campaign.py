@@ -17,7 +17,6 @@ runs done stay stored, so the next call resumes).
 
 from __future__ import annotations
 
-import json
 import logging
 import math
 import tempfile
@@ -33,13 +32,12 @@ import tomli_w
 import demcal
 from demcal.calibration.config import CampaignConfig
 from demcal.calibration.executors import Executor, Task
+from demcal.calibration.results import CampaignResult
 from demcal.calibration.store import RunStore
 from demcal.doe.designs import Design, Factor, central_composite, steepest_ascent, sweep
 from demcal.errors import ConfigError, DemcalError
 from demcal.experiments import EXPERIMENTS, ContactParameters
 from demcal.experiments.base import engine_version
-from demcal.files import read_text, write_atomic
-from demcal.liggghts import check_model
 from demcal.materials import (
     builtin_measurements,
     derive_properties,
@@ -84,13 +82,14 @@ class Campaign:
 
     def __post_init__(self) -> None:
         self.out = Path(self.out)
-        self.simulations = 0
-        self.reused = 0
+        self.simulations = 0  # simulated by this invocation
+        self.reused = 0  # taken from the run store by this invocation
+        self._used: set[str] = set()  # digests of every run the results rest on
         self._experiments: dict[str, Any] = {}
 
     # ------------------------------------------------------------------ the chain
 
-    def run(self) -> dict[str, Any]:
+    def run(self) -> CampaignResult:
         self._t0 = time.perf_counter()
         c = self.config
         params, targets = self._prepare()
@@ -121,9 +120,11 @@ class Campaign:
         self._results["complete"] = True
         self._stage_done("particle", particle_out, params)
         self._write_records(params)
-        log.info("campaign done: %d simulations (%d reused), %.0f s", self.simulations,
-                 self.reused, self._results["wall_time_s"])
-        return self._results
+        result = self._write_results()
+        log.info("campaign done: %d distinct simulations (%d simulated now, %d reused), "
+                 "%.0f s", result.runs.distinct, self.simulations, self.reused,
+                 result.runs.wall_time_s)
+        return result
 
     def _prepare(self) -> tuple[ContactParameters, dict[str, float]]:
         """Everything the chain will need, checked before its first simulation: the engine,
@@ -156,9 +157,9 @@ class Campaign:
                 params = ContactParameters()
                 log.info("no built-in interaction records for %s: starting values %s", name,
                          params.model_dump())
-            if c.engine == "liggghts":  # what LIGGGHTS refuses (moduli, rolling laws), now
-                for experiment in EXPERIMENTS:
-                    check_model(self._experiment(experiment).model(params))
+            for experiment in EXPERIMENTS:  # what the engine refuses (LIGGGHTS: moduli,
+                test = self._experiment(experiment)  # rolling laws), now
+                test.engine.check(test.model(params))
         return params, targets
 
     def check(self) -> None:
@@ -181,9 +182,16 @@ class Campaign:
         r["particle_particle"] = {"restitution": params.restitution,
                                   "static_friction": params.static_friction,
                                   "rolling_friction": params.rolling_friction}
-        r.update(simulations=self.simulations, reused_runs=self.reused,
-                 wall_time_s=time.perf_counter() - self._t0)
-        write_atomic(self.out / "results.json", json.dumps(r, indent=2))
+        self._write_results()
+
+    def _write_results(self) -> CampaignResult:
+        """results.json, validated against its schema as it is written."""
+        self._results["runs"] = {"distinct": len(self._used), "simulated": self.simulations,
+                                 "reused": self.reused,
+                                 "wall_time_s": time.perf_counter() - self._t0}
+        result = CampaignResult.model_validate(self._results)
+        result.write(self.out)
+        return result
 
     def _material_record(self, props) -> str:
         """The material to simulate: the config's name or file, or (``material =
@@ -521,6 +529,7 @@ class Campaign:
         """Results of ``tasks`` in order: stored ones reused, the rest simulated."""
         planned = self._planned.setdefault(stage, set())  # a stage run in batches adds up
         planned.update(t.digest for t in tasks)
+        self._used.update(t.digest for t in tasks)
         self.store.set_stage(stage, len(planned))
         results: dict[str, dict] = {}
         todo, queued = [], set()
@@ -634,39 +643,9 @@ def _standing_region(path: Design, piles, best: int, factors: list[Factor]):
     return moved, note
 
 
-RESULT_KEYS = ("complete", "config", "particle_wall", "particle_particle", "stages")
-
-
-def read_results(out: str | Path) -> dict[str, Any]:
-    """OUT/results.json as written by ``Campaign``, checked to be one: a JSON object with
-    the keys every stage writes (a missing, foreign or damaged file raises ``ConfigError``
-    naming what is wrong)."""
-    out = Path(out)
-    path = out / "results.json"
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"{out}: not a folder, expected a campaign's output folder")
-    if not path.exists() and not path.is_symlink():
-        raise ConfigError(f"{out}: no results.json (not a campaign folder, or its first "
-                          "stage has not finished)")
-    try:
-        results = json.loads(read_text(path, "a campaign's results.json"))
-    except ValueError as err:
-        raise ConfigError(f"{path}: not valid JSON ({err})") from None
-    if not isinstance(results, dict):
-        raise ConfigError(f"{path}: a JSON {type(results).__name__}, expected the object a "
-                          "campaign writes")
-    missing = [k for k in RESULT_KEYS if k not in results]
-    if "complete" in missing and "config" in results:
-        raise ConfigError(f"{path}: written by an earlier demcal without the report's data; "
-                          "run `demcal calibrate` on this folder again to refresh it")
-    if missing:
-        raise ConfigError(f"{path}: not a demcal results file (missing "
-                          f"{', '.join(missing)})")
-    for key in ("config", "particle_wall", "particle_particle", "stages"):
-        if not isinstance(results[key], dict):
-            raise ConfigError(f"{path}: {key} is a {type(results[key]).__name__}, expected "
-                              "an object")
-    return results
+def read_results(out: str | Path) -> CampaignResult:
+    """OUT/results.json (``CampaignResult.read``)."""
+    return CampaignResult.read(out)
 
 
 def verification_summary(angles, target: float, level: float = 0.95) -> dict[str, Any]:

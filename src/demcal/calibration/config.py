@@ -9,8 +9,8 @@ from typing import Annotated, Any, Literal
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from demcal.errors import ConfigError, config_error_from_validation
+from demcal.experiments.engines import ENGINES, EngineName
 from demcal.io.tables import read_toml
-from demcal.liggghts.deck import MIN_RESTITUTION
 
 MAX_WORKERS = 1024
 QUICK_BUDGET = 64  # --quick: particle-stage simulations (docs/benchmarks.md: its choice)
@@ -198,7 +198,7 @@ class CampaignConfig(_Section):
     experiments: dict[Literal["drop", "slide", "roll", "repose"], dict[str, Any]] = {}
     executor: ExecutorConfig = ExecutorConfig()
     # the engine every test runs on: demcal's own, or LIGGGHTS on mpi_ranks MPI ranks each
-    engine: Literal["builtin", "liggghts"] = "builtin"
+    engine: EngineName = "builtin"
     mpi_ranks: Annotated[int, Field(ge=1, le=4096)] = 1
 
     @model_validator(mode="after")
@@ -219,21 +219,21 @@ class CampaignConfig(_Section):
                 if not all(inside(v) for v in ends):
                     raise ValueError(f"{where} from {ends[0]} to {ends[1]}: "
                                      f"{name.replace('_', ' ')} must be {allowed}")
-        if self.engine == "builtin" and self.mpi_ranks != 1:
+        run_on = ENGINES[self.engine]
+        if not run_on.mpi and self.mpi_ranks != 1:
             raise ValueError(f"mpi_ranks = {self.mpi_ranks}: MPI is for engine = 'liggghts'")
-        if self.engine == "liggghts":  # LIGGGHTS refuses e <= 0.05: said before any run
-            for name, low in (("wall.restitution.start", self.wall.restitution.start),
-                              ("particle.restitution", self.particle.restitution[0])):
-                if low <= MIN_RESTITUTION:
-                    raise ValueError(f"{name} = {low}: LIGGGHTS needs restitution > "
-                                     f"{MIN_RESTITUTION}")
+        for name, low in (("wall.restitution.start", self.wall.restitution.start),
+                          ("particle.restitution", self.particle.restitution[0])):
+            if low <= run_on.min_restitution:  # said before any run
+                raise ValueError(f"{name} = {low}: engine = {self.engine!r} needs "
+                                 f"restitution > {run_on.min_restitution}")
         return self
 
     def experiment_config(self, name: str) -> dict[str, Any]:
         extra = {"image_method": True} if (name == "repose" and
                                            self.particle.angle_method == "photo") else {}
         run = {"engine": self.engine, **({"mpi_ranks": self.mpi_ranks}
-                                          if self.engine == "liggghts" else {})}
+                                          if ENGINES[self.engine].mpi else {})}
         return {"material": self.material, "wall_material": self.wall_material, **run,
                 **extra, **self.experiments.get(name, {})}
 

@@ -10,7 +10,7 @@ Symbols (per contact of bodies 1, 2; walls have infinite radius and mass):
 - damping:    F^d = -2 sqrt(5/6) beta sqrt(S m*) v_rel, beta = ln e / sqrt(ln^2 e + pi^2)
 
 This is EDEM's Hertz-Mindlin (no slip) model (EDEM 2.6 Theory Reference Guide; Mindlin &
-Deresiewicz 1953; Tsuji et al. 1992 for the damping). Rolling laws: see ``ROLLING_MODELS``.
+Deresiewicz 1953; Tsuji et al. 1992 for the damping). Rolling laws: ``demcal.contact.rolling``.
 """
 
 from __future__ import annotations
@@ -20,28 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from demcal.engine import kernels
+from demcal.contact.rolling import rolling_law
 from demcal.errors import ConfigError
 from demcal.materials.records import Interaction, Material, pair_key
-
-# Rolling resistance laws, by name, mapped to the kernels' switch.
-ROLLING_MODELS = {
-    # EDEM's standard rolling friction: tau_i = -mu_r |F_n| R_i w_i/|w_i| with each particle's
-    # own angular velocity and contact radius; torsion not removed.
-    "standard": kernels.ROLL_STANDARD,
-    # LIGGGHTS' cdt: tau = -mu_r (k_n delta) R* w_r/|w_r|, w_r = w_i - w_j, then the normal
-    # (torsion) part of tau removed; k_n delta is the elastic normal force.
-    "cdt_relative": kernels.ROLL_CDT,
-    # Ai et al. (2011) elastic-plastic spring-dashpot, as LIGGGHTS' epsd: a spring torque
-    # M += k_r w_r dt, k_r = 2.25 k_n mu_r^2 R*^2, capped at mu_r R* |F_n|, plus a dashpot
-    # eta_r 2 sqrt(I_r k_r) below the cap; a static pile holds still instead of chattering.
-    "epsd": kernels.ROLL_EPSD,
-}
-
-# Laws whose implementation has changed what they compute: their revision enters the digest
-# of a run (above 1), so a store re-runs what the old law computed. cdt_relative 2: the
-# torque normalised by the full relative spin, as LIGGGHTS does (it was the tangential part).
-LAW_REVISIONS = {"cdt_relative": 2}
 
 
 def damping_beta(restitution: float) -> float:
@@ -98,9 +79,7 @@ class HertzMindlin:
     rolling_damping: float = 0.3
 
     def tables(self) -> PairTables:
-        if self.rolling not in ROLLING_MODELS:
-            raise ConfigError(f"rolling = {self.rolling!r}: unknown rolling model "
-                              f"(allowed: {', '.join(ROLLING_MODELS)})")
+        law = rolling_law(self.rolling)  # the built-in engine's tables
         if not 0.0 <= self.rolling_damping <= 1.0:
             raise ConfigError(f"rolling_damping = {self.rolling_damping}: must be in [0, 1] "
                               "(the epsd dashpot ratio eta_r)")
@@ -125,7 +104,7 @@ class HertzMindlin:
                 beta[i, j] = damping_beta(inter.restitution)
                 mu_s[i, j] = inter.static_friction
                 mu_r[i, j] = inter.rolling_friction
-        return PairTables(names, e_star, g_star, beta, mu_s, mu_r, ROLLING_MODELS[self.rolling],
+        return PairTables(names, e_star, g_star, beta, mu_s, mu_r, law.kernel,
                           float(self.rolling_damping))
 
 

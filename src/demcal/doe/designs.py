@@ -8,7 +8,8 @@ run order only. Where pyDOE3 gives a design exactly it is used (two-level factor
 fractional factorials, Box-Behnken, Plackett-Burman); the central composite design is built
 here because pyDOE3 splits its centre points between the factorial and axial blocks and
 orders its points differently from Design-Expert; the Latin hypercube comes from
-``scipy.stats.qmc`` (seeded).
+``scipy.stats.qmc`` (seeded). Both are imported where a design needs them: reading this module
+(the CLI does, for ``DESIGNS``) costs no scipy.
 """
 
 from __future__ import annotations
@@ -19,8 +20,6 @@ from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
-import pyDOE3
-from scipy.stats import qmc
 
 from demcal.errors import ConfigError
 from demcal.io.tables import read_csv_columns
@@ -52,6 +51,46 @@ class Factor:
 
     def decode(self, coded):
         return self.center + np.asarray(coded, dtype=float) * self.half_range
+
+    @classmethod
+    def parse(cls, spec: str) -> Factor:
+        """A factor from ``NAME=LOW:HIGH`` (the actual values at coded -1 and +1)."""
+        name, eq, rng = spec.partition("=")
+        low, colon, high = rng.partition(":")
+        if not (eq and colon):
+            raise ConfigError(f"--factor {spec!r}: expected NAME=LOW:HIGH (numbers; the "
+                              "actual values at coded -1 and +1)")
+        try:
+            lo, hi = float(low), float(high)
+        except ValueError:
+            raise ConfigError(f"--factor {spec!r}: expected NAME=LOW:HIGH with LOW and HIGH "
+                              "numbers") from None
+        name = name.strip()
+        if not name:
+            raise ConfigError(f"--factor {spec!r}: the factor needs a name before '='")
+        if not (math.isfinite(lo) and math.isfinite(hi)):
+            raise ConfigError(f"--factor {spec!r}: LOW and HIGH must be finite numbers")
+        if not hi > lo:
+            raise ConfigError(f"--factor {spec!r}: high {hi:g} must exceed low {lo:g}")
+        return cls(name, lo, hi)
+
+
+def parse_factors(specs: list[str]) -> list[Factor]:
+    """``NAME=LOW:HIGH`` specs as factors; each malformed one named with its reason."""
+    out: list[Factor] = []
+    for spec in specs:
+        f = Factor.parse(spec)
+        if f.name in (g.name for g in out):
+            raise ConfigError(f"--factor {spec!r}: factor {f.name!r} is given twice")
+        out.append(f)
+    return out
+
+
+def factors_of_columns(columns: dict[str, np.ndarray], exclude: set) -> list[Factor]:
+    """A factor per column not in ``exclude`` (and not a ``*_coded`` one), coded -1 and +1
+    at the column's extremes: how a table of runs in actual units is read by default."""
+    return [Factor(c, float(v.min()), float(v.max())) for c, v in columns.items()
+            if c not in exclude and not c.endswith("_coded")]
 
 
 @dataclass(frozen=True)
@@ -154,6 +193,12 @@ class Design:
 # ---------------------------------------------------------------- generators
 
 
+def _pydoe3():
+    import pyDOE3
+
+    return pyDOE3
+
+
 MAX_RUNS = 100_000  # far beyond any design run as experiments; refused before it is built
 MAX_CENTER = 1000
 
@@ -226,7 +271,7 @@ def central_composite(factors, kind: str = "rotatable", center: int = 6,
     a = kinds[kind] if alpha is None else float(alpha)
     if not (math.isfinite(a) and a > 0):
         raise ConfigError(f"central composite: alpha = {alpha}: must be > 0")
-    cube = pyDOE3.ff2n(k)[:, ::-1]  # pyDOE3 changes the last factor fastest
+    cube = _pydoe3().ff2n(k)[:, ::-1]  # pyDOE3 changes the last factor fastest
     axial = np.zeros((2 * k, k))
     for j in range(k):
         axial[2 * j, j], axial[2 * j + 1, j] = -a, a
@@ -249,14 +294,14 @@ def box_behnken(factors, center: int = 3) -> Design:
     if len(fs) < 3:
         raise ConfigError(f"Box-Behnken: {len(fs)} factors: need >= 3")
     _check_runs("Box-Behnken", 2 * len(fs) * (len(fs) - 1) + center, center)
-    return Design("box_behnken", fs, pyDOE3.bbdesign(len(fs), center=center))
+    return Design("box_behnken", fs, _pydoe3().bbdesign(len(fs), center=center))
 
 
 def full_factorial(factors, center: int = 0) -> Design:
     """Two-level full factorial 2^k (first factor fastest), plus ``center`` centre points."""
     fs = _factors(factors)
     _check_runs(f"full factorial of {len(fs)} factors", 2 ** len(fs) + center, center)
-    cube = pyDOE3.ff2n(len(fs))[:, ::-1]
+    cube = _pydoe3().ff2n(len(fs))[:, ::-1]
     return Design("full_factorial", fs, np.vstack([cube, np.zeros((center, len(fs)))]))
 
 
@@ -265,7 +310,7 @@ def three_level_factorial(factors, center: int = 0) -> Design:
     ``center`` centre points beyond the one it holds."""
     fs = _factors(factors)
     _check_runs(f"3-level factorial of {len(fs)} factors", 3 ** len(fs) + center, center)
-    levels = pyDOE3.fullfact([3] * len(fs)) - 1.0
+    levels = _pydoe3().fullfact([3] * len(fs)) - 1.0
     return Design("three_level_factorial", fs,
                   np.vstack([levels, np.zeros((center, len(fs)))]))
 
@@ -315,7 +360,7 @@ def fractional_factorial(factors, generator: str) -> Design:
                           "other column a product of distinct main letters, e.g. 'a b c ab'")
     _check_runs("fractional factorial", 2 ** len(mains))
     try:
-        return Design("fractional_factorial", fs, pyDOE3.fracfact(generator))
+        return Design("fractional_factorial", fs, _pydoe3().fracfact(generator))
     except ValueError as err:  # anything pyDOE3 still refuses, with its reason
         raise ConfigError(f"fractional factorial: generator {generator!r}: {err}") from None
 
@@ -323,7 +368,7 @@ def fractional_factorial(factors, generator: str) -> Design:
 def plackett_burman(factors) -> Design:
     """Plackett-Burman screening design (pyDOE3)."""
     fs = _factors(factors)
-    return Design("plackett_burman", fs, pyDOE3.pbdesign(len(fs)))
+    return Design("plackett_burman", fs, _pydoe3().pbdesign(len(fs)))
 
 
 def latin_hypercube(factors, samples: int, seed: int) -> Design:
@@ -331,5 +376,41 @@ def latin_hypercube(factors, samples: int, seed: int) -> Design:
     fs = _factors(factors)
     if not 2 <= samples <= MAX_RUNS:
         raise ConfigError(f"Latin hypercube: samples = {samples}: need 2 to {MAX_RUNS:,}")
+    from scipy.stats import qmc
+
     unit = qmc.LatinHypercube(d=len(fs), seed=seed).random(samples)
     return Design("latin_hypercube", fs, 2.0 * unit - 1.0)
+
+
+# The designs by name, as the CLI and configs spell them.
+DESIGNS = ("ccd", "face", "inscribed", "box-behnken", "factorial", "three-level",
+           "fractional", "plackett-burman", "lhs", "ascent")
+
+
+def make_design(kind: str, factors, center: int = 6, alpha: float | None = None,
+                blocks: bool = False, generator: str = "", levels: int = 7,
+                samples: int = 10, seed: int = 0, augment: bool = False) -> Design:
+    """The design ``kind`` (one of ``DESIGNS``) of ``factors``: ``center`` centre points
+    (ccd, box-behnken, factorial; with ``augment``, of the axial block), the CCD's
+    ``alpha`` (None: rotatable) and ``blocks``, the fractional ``generator``, the ascent's
+    ``levels``, the Latin hypercube's ``samples`` and ``seed``; ``augment``: a factorial or
+    fractional design plus an axial block (``augment_axial``)."""
+    makers = {
+        "ccd": lambda: central_composite(factors, "rotatable", center, alpha, blocks),
+        "face": lambda: central_composite(factors, "face", center, alpha, blocks),
+        "inscribed": lambda: central_composite(factors, "inscribed", center, alpha, blocks),
+        "box-behnken": lambda: box_behnken(factors, center),
+        "factorial": lambda: full_factorial(factors, 0 if augment else center),
+        "three-level": lambda: three_level_factorial(factors, center),
+        "fractional": lambda: fractional_factorial(factors, generator),
+        "plackett-burman": lambda: plackett_burman(factors),
+        "lhs": lambda: latin_hypercube(factors, samples, seed),
+        "ascent": lambda: steepest_ascent(factors, levels),
+    }
+    if kind not in makers:
+        raise ConfigError(f"design {kind!r}: allowed {', '.join(DESIGNS)}")
+    if augment and kind not in ("factorial", "fractional"):
+        raise ConfigError(f"--augment: applies to factorial and fractional designs, not "
+                          f"{kind!r}")
+    design = makers[kind]()
+    return augment_axial(design, alpha, center) if augment else design

@@ -1,9 +1,13 @@
-"""The numba flags in one place: cached, reproducible compilation."""
+"""The numba flags in one place: cached, reproducible compilation, and the cache keyed to
+the engine's sources."""
 
+import hashlib
 import os
+import re
+from pathlib import Path
 
 import numba
-from numba.core import cpu, options
+from numba.core import caching, cpu, options
 from numba.core.compiler import Flags
 
 # The parallel layer: OpenMP starts a parallel loop in ~4 us on the project machine, numba's
@@ -39,6 +43,80 @@ NOALIAS = {"noalias": True} if hasattr(cpu.CPUTargetOptions, "noalias") else {}
 # refuses to compile an allocation in such a kernel (or a parallel loop: those allocate). A
 # numba without the option counts, with the same results.
 NO_REFCOUNT = {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
+
+
+ENGINE_DIR = Path(__file__).resolve().parent
+
+
+def kernel_sources() -> list[Path]:
+    """The engine files compiled code can depend on: those that compile (they use ``njit``
+    or ``intrinsic``) and the engine modules they import, whose constants and functions
+    compiled code freezes or inlines (``layout``, ``vec``, ...)."""
+    texts = {p.stem: p.read_text(encoding="utf-8") for p in ENGINE_DIR.glob("*.py")}
+    todo = [name for name, text in texts.items() if re.search(r"\b(njit|intrinsic)\b", text)]
+    found: set[str] = set()
+    while todo:
+        name = todo.pop()
+        if name in found or name not in texts:
+            continue
+        found.add(name)
+        todo += re.findall(r"^from demcal\.engine\.(\w+) import", texts[name], flags=re.M)
+        todo += re.findall(r"^from demcal\.engine import (\w+)", texts[name], flags=re.M)
+    return sorted(ENGINE_DIR / f"{name}.py" for name in found)
+
+
+def _engine_digest() -> str:
+    """SHA-256 (16 hex digits) of the names and bytes of ``kernel_sources()``."""
+    h = hashlib.sha256()
+    for path in kernel_sources():
+        h.update(path.name.encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()[:16]
+
+
+ENGINE_DIGEST = _engine_digest()
+
+
+class EngineCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLocator):
+    """numba's cache for the engine's kernels, in a folder named by ``ENGINE_DIGEST``.
+
+    numba keys a cached function to its own file only, but a kernel inlines functions and
+    freezes constants of the engine's other files: an edit of ``layout.py`` would leave the
+    kernels of ``steps.py`` loading stale machine code. Here an edit of any of the
+    ``kernel_sources()`` gives every kernel a new folder. The folder lies in
+    ``NUMBA_CACHE_DIR`` when the user sets it, else in the engine's ``__pycache__`` or, if
+    that is read-only, the user's cache folder."""
+
+    def __init__(self, py_func, py_file, root):
+        self._py_file = py_file
+        self._lineno = py_func.__code__.co_firstlineno
+        self._cache_path = os.path.join(root, f"demcal-engine-{ENGINE_DIGEST}")
+
+    def get_cache_path(self):
+        return self._cache_path
+
+    def get_source_stamp(self):
+        return ENGINE_DIGEST
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if Path(py_file).resolve().parent != ENGINE_DIR:
+            return None
+        roots = ([numba.config.CACHE_DIR] if numba.config.CACHE_DIR else
+                 [str(ENGINE_DIR / "__pycache__"),
+                  caching.AppDirs(appname="demcal", appauthor=False).user_cache_dir])
+        for root in roots:
+            self = cls(py_func, py_file, root)
+            try:
+                self.ensure_cache_path()
+            except OSError:
+                continue
+            return self
+        return None
+
+
+_LOCATORS = getattr(caching, "CacheImpl", getattr(caching, "_CacheImpl", None))._locator_classes
+if EngineCacheLocator not in _LOCATORS:
+    _LOCATORS.insert(0, EngineCacheLocator)
 
 
 def njit(*args, **kwargs):

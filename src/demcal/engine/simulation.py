@@ -10,8 +10,25 @@ import numba
 import numpy as np
 
 from demcal.contact.hertz_mindlin import HertzMindlin, rayleigh_time_step
-from demcal.engine import kernels
+from demcal.engine import layout
+from demcal.engine.layout import (
+    CellGrid,
+    ChunkBuffers,
+    Clumps,
+    PairBook,
+    PairLists,
+    Spheres,
+    Tables,
+    WallChunks,
+    WallElements,
+    WallLists,
+    WallWork,
+)
+from demcal.engine.pairs import contact_scratch
 from demcal.engine.state import ParticleState
+from demcal.engine.steps import run_steps
+from demcal.engine.triggers import Condition, MovingEnergy, Outcome, Quantity
+from demcal.engine.wall_contacts import wall_book, wall_list
 from demcal.errors import ConfigError, DemcalError
 from demcal.geometry.walls import Wall
 
@@ -27,14 +44,33 @@ DEFAULT_MOTION_EVERY = 100
 PARALLEL_MIN_SPHERES = 500
 
 
-def pair_book(n: int, slots_per_sphere: int = 6) -> tuple:
-    """An empty pair book for n spheres (``demcal.engine.kernels``): row starts, partners,
-    histories, touching flags, each slot's sphere and place in the last contact list; the
-    rebuilds grow it when a bed needs more slots."""
+def pair_book(n: int, slots_per_sphere: int = 6) -> PairBook:
+    """An empty pair book for n spheres (``demcal.engine.layout.PairBook``); the rebuilds
+    grow it when a bed needs more slots."""
     size = slots_per_sphere * n + 64
-    return (np.zeros(n + 1, dtype=np.int64), np.full(size, -1, dtype=np.int32),
-            np.zeros((kernels.HIST, size)), np.zeros(size, dtype=np.bool_),
-            np.zeros(size, dtype=np.int32), np.zeros(size, dtype=np.int32))
+    return PairBook(np.zeros(n + 1, dtype=np.int64), np.full(size, -1, dtype=np.int32),
+                    np.zeros((layout.HIST, size)), np.zeros(size, dtype=np.bool_),
+                    np.zeros(size, dtype=np.int32), np.zeros(size, dtype=np.int32))
+
+
+def time_step(model: HertzMindlin, state: ParticleState, dt: float | None = None
+              ) -> tuple[float, float]:
+    """The one time-step rule of both engines: ``dt`` [s], by default
+    ``DEFAULT_RAYLEIGH_FRACTION`` of the Rayleigh time of the critical (smallest, softest)
+    particle; and that Rayleigh time. ``UnstableTimestepError`` above it."""
+    mats = model.materials
+    times = [rayleigh_time_step(r, mats[k].density, mats[k].shear_modulus,
+                                mats[k].poisson_ratio)
+             for r, k in zip(state.radius, state.material_type, strict=True)]
+    rayleigh = min(times) if times else np.inf
+    step = DEFAULT_RAYLEIGH_FRACTION * rayleigh if dt is None else float(dt)
+    if not step > 0:
+        raise ConfigError(f"dt = {dt}: must be > 0")
+    if step > rayleigh:
+        raise UnstableTimestepError(
+            f"dt = {step:.3g} s exceeds the Rayleigh time {rayleigh:.3g} s of the smallest, "
+            f"softest particle; use dt <= {DEFAULT_RAYLEIGH_FRACTION * rayleigh:.3g} s (20 %)")
+    return float(step), float(rayleigh)
 
 
 class UnstableSimulationError(DemcalError):
@@ -93,6 +129,9 @@ class Simulation:
                  bounds=None, skin: float = 0.3, threads: int | None = None):
         self.model = model
         self.tables = model.tables()
+        t = self.tables
+        self._tables = Tables(t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
+                              t.rolling_model, t.rolling_damping)
         self.state = state
         self.walls = list(walls)
         self._gravity_fn = gravity if callable(gravity) else None
@@ -114,15 +153,13 @@ class Simulation:
         if not np.all(self._bounds[1] > self._bounds[0]):
             raise ConfigError(f"bounds = {bounds!r}: need upper > lower in x, y and z")
         self.observers: list[Observer] = []
+        self.events: dict[str, int | None] = {}
+        self.energy: dict[str, float] = {}
+        self._series: dict[str, list] = {}
+        self._records: dict[str, Observer] = {}
+        self._halted: str | None = None
         self._check_types()
-        self.rayleigh_dt = self._rayleigh_time()
-        self.dt = DEFAULT_RAYLEIGH_FRACTION * self.rayleigh_dt if dt is None else float(dt)
-        if not self.dt > 0:
-            raise ConfigError(f"dt = {dt}: must be > 0")
-        if self.dt > self.rayleigh_dt:
-            raise UnstableTimestepError(
-                f"dt = {self.dt:.3g} s exceeds the Rayleigh time {self.rayleigh_dt:.3g} s of the "
-                f"smallest, softest particle; use dt <= {0.2 * self.rayleigh_dt:.3g} s (20 %)")
+        self.dt, self.rayleigh_dt = time_step(model, state, dt)
         n = state.n
         self._force = state.mass[:, None] * self.gravity[None, :] * state.free[:, None]
         self._torque = np.zeros((n, 3))
@@ -149,13 +186,6 @@ class Simulation:
         if walls:
             raise ConfigError(f"particles of wall material {walls}: use a particle material")
 
-    def _rayleigh_time(self) -> float:
-        mats = self.model.materials
-        times = [rayleigh_time_step(r, mats[k].density, mats[k].shear_modulus,
-                                    mats[k].poisson_ratio)
-                 for r, k in zip(self.state.radius, self.state.material_type, strict=True)]
-        return min(times) if times else np.inf
-
     def _setup_walls(self, max_candidates: int) -> None:
         if not (isinstance(max_candidates, int | np.integer) and max_candidates >= 1):
             raise ConfigError(f"max_wall_candidates = {max_candidates!r}: must be an integer "
@@ -173,36 +203,27 @@ class Simulation:
         kind = self._cat(kinds, 0, np.int64)
         self._group = self._cat(groups, 0, np.int64)
         self._wall_velocity = [w.velocity for w in self.walls]
-        self._walls = (kind, self._cat(rows, (0, kernels.GEOM), float),
-                       np.zeros((kind.size, 3)),
-                       self._cat(types, 0, np.int64), self._group)
+        self._walls = WallElements(kind, self._cat(rows, (0, layout.GEOM), float),
+                                   np.zeros((kind.size, 3)), self._cat(types, 0, np.int64),
+                                   self._group)
         self._set_wall_velocities(0.0)
         n, g = self.state.n, len(self.walls)
         r_max = float(self.state.radius.max()) if n else 1.0
-        # the wall book (sphere-element pairs and their history), the spare the next
-        # rebuild writes, and the wall contacts' list (grown at the first build)
-        self._wall_books = (kernels.wall_book(n, 64), kernels.wall_book(n, 64),
-                            kernels.wall_list(64))
-        self._wall_work = (
-            # the wall chunks' per-particle scratch, loads and errors (kernels.wall_forces)
-            # (a load row per 64-byte line and one spare: two threads never write one line)
-            (np.zeros((kernels.FORCE_CHUNKS, max_candidates, 6)),
-             np.zeros((kernels.FORCE_CHUNKS, g + 1, 8)),
-             np.zeros((kernels.FORCE_CHUNKS, 2), np.int64)),
-            # when to rebuild the neighbour and wall lists (shared by both):
+        # the wall list is grown at the first build
+        self._wall_books = WallLists(wall_book(n, 64), wall_book(n, 64), wall_list(64))
+        chunks = layout.FORCE_CHUNKS
+        self._wall_work = WallWork(
+            WallChunks(np.zeros((chunks, max_candidates, 6)), np.zeros((chunks, g + 1, 8)),
+                       np.zeros((chunks, 2), np.int64), np.zeros((g, 3))),
             np.full((n, 3), np.inf),  # positions at the last build (inf: stale at once)
-            np.zeros(kind.size),  # wall travel since that build
-            self._skin * r_max,  # the skin [m]
-            np.zeros((g, 3)),  # force on each wall at the last step
-            np.zeros((g, 3)),  # its time integral
-        )
+            np.zeros(kind.size), self._skin * r_max, np.zeros((g, 3)))
 
     @staticmethod
     def _cat(parts, shape, dtype):
         return np.concatenate(parts) if parts else np.zeros(shape, dtype)
 
     def _set_wall_velocities(self, t: float) -> None:
-        vel = self._walls[2]
+        vel = self._walls.wvel
         for g, wall in enumerate(self.walls):
             vel[self._group == g] = wall.velocity_at(t, self._wall_velocity[g])
 
@@ -226,15 +247,14 @@ class Simulation:
         most 8 per particle (a sparse spread gets larger cells), and the Verlet list."""
         n = self.state.n
         r_max = float(self.state.radius.max()) if n else 1.0
-        self._grid = (2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
-                      np.full(n, -1, dtype=np.int64), np.zeros(7))
-        self._pairs = (
-            pair_book(n), pair_book(n),  # the pair book and the spare the next rebuild writes
-            # force and torque buffers of the chunks after the first, highest index written
-            (np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
-             np.zeros((kernels.FORCE_CHUNKS - 1, n, 3)),
-             np.zeros(kernels.FORCE_CHUNKS, dtype=np.int64)),
-            kernels.contact_scratch(n, 64))  # grown to the slots in use at the first build
+        self._grid = CellGrid(2.0 * r_max, np.full(max(8 * n, 64), -1, dtype=np.int64),
+                              np.full(n, -1, dtype=np.int64), np.zeros(7))
+        chunks = layout.FORCE_CHUNKS
+        self._pairs = PairLists(
+            pair_book(n), pair_book(n),
+            ChunkBuffers(np.zeros((chunks - 1, n, 3)), np.zeros((chunks - 1, n, 3)),
+                         np.zeros(chunks, dtype=np.int64)),
+            contact_scratch(n, 64))  # grown to the slots in use at the first build
 
     # ------------------------------------------------------------------ running
 
@@ -256,6 +276,8 @@ class Simulation:
         """Advance ``steps`` time steps; observers run between compiled chunks."""
         if steps < 0:
             raise ConfigError(f"steps = {steps}: must be >= 0")
+        if self._halted:
+            return
         end = self.step + steps
         while self.step < end:
             due = [o.every - self.step % o.every for o in self.observers]
@@ -272,24 +294,85 @@ class Simulation:
                 if self.step % o.every == 0:
                     o.fn(self)
 
+    # ------------------------------------------------------------------ protocol verbs
+    # The same verbs as ``demcal.liggghts.Deck``'s, so that an experiment writes its protocol
+    # once: run, run_until, settle, set_wall_velocity, record, finish.
+
+    def run_until(self, condition: Condition, every: int, cap_steps: int, label: str,
+                  required: bool = False) -> bool:
+        """Run chunks of ``every`` steps until ``condition`` holds at the end of one, or
+        ``cap_steps`` have passed; ``events[label]`` is the step it held at (None: it did
+        not). ``required``: if it did not, the protocol stops here (the later verbs do
+        nothing and ``finish`` names the label). Returns whether it held."""
+        if self._halted:
+            return False
+        every = max(int(every), 1)
+        start = {"step": self.step}
+        for q in condition.frozen():
+            start[q.key] = q.q.value(self, start)
+        end = self.step + int(cap_steps)
+        while True:
+            self.run(every)
+            if condition.holds(self, start):
+                self.events[label] = self.step
+                return True
+            if self.step >= end:
+                self.events[label] = None
+                if required:
+                    self._halted = label
+                return False
+
+    def settle(self, energy_per_particle: float, every: int, cap_steps: int, label: str,
+               required: bool = False) -> bool:
+        """``run_until`` the moving energy per particle (``triggers.MovingEnergy``) is below
+        ``energy_per_particle`` [J]; ``energy[label]``: its last value."""
+        if self._halted:
+            return False
+        energy = MovingEnergy()
+        held = self.run_until(energy < energy_per_particle, every, cap_steps, label, required)
+        self.energy[label] = energy.value(self, {})
+        return held
+
+    def record(self, name: str, quantities: tuple[Quantity, ...], every: int = 1) -> None:
+        """From now on, every ``every`` steps (and now), add a row (step, quantities...) to
+        ``series[name]``."""
+        rows = self._series.setdefault(name, [])
+
+        def sample(sim):
+            rows.append([sim.step, *(q.value(sim, {}) for q in quantities)])
+
+        sample(self)
+        self._records[name] = Observer(int(every), sample)
+        self.observers.append(self._records[name])
+
+    def stop_record(self, name: str) -> None:
+        self.observers.remove(self._records.pop(name))
+
+    def finish(self) -> Outcome:
+        """The protocol's ``Outcome``: the particles left, events, series, steps."""
+        s = self.state
+        keep = ~s.removed
+        return Outcome(s.position[keep].copy(), s.radius[keep].copy(), s.velocity[keep].copy(),
+                       dict(self.events), dict(self.energy),
+                       {k: np.array(v, dtype=float) for k, v in self._series.items()},
+                       self.step, self.dt, self._halted)
+
     def _advance(self, steps: int) -> None:
         numba.set_num_threads(self.threads)
         s, c = self.state, self.state.clumps
-        spheres = (s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
-                   s.material_type, s.body)
-        clumps = (c.position, c.velocity, c.angular_momentum, c.orientation, c.mass, c.inertia,
-                  self._clump_force, self._clump_torque, s.offset)
-        t = self.tables
-        pair = (t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
-                t.rolling_model, t.rolling_damping)
-        done, self._pairs, self._wall_books = kernels.run_steps(
-            steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps, pair,
+        spheres = Spheres(s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
+                          s.material_type, s.body)
+        clumps = Clumps(c.position, c.velocity, c.angular_momentum, c.orientation, c.mass,
+                        c.inertia, self._clump_force, self._clump_torque, s.offset)
+        done, self._pairs, self._wall_books = run_steps(
+            steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps,
+            self._tables,
             self._walls, self._wall_work, self._wall_books, self._grid, self._pairs,
             self._force, self._torque, self._est, self._bounds, self.max_speed,
             self.max_overlap, self._flags,
             self.threads if s.n >= PARALLEL_MIN_SPHERES else 1)
         self.step += done
-        if self._flags[0] != kernels.OK:
+        if self._flags[0] != layout.OK:
             self._raise_flag()
 
     def _raise_flag(self) -> None:
@@ -297,16 +380,17 @@ class Simulation:
         body = int(self.state.body[i]) if 0 <= i < self.state.n else -1
         who = f"particle {i}" + (f" (of clump {body})" if body >= 0 else "")
         what = {
-            kernels.NOT_FINITE: f"{who} reached a non-finite position or velocity; "
+            layout.NOT_FINITE: f"{who} reached a non-finite position or velocity; "
                                 f"reduce dt (now {self.dt:.3g} s)",
-            kernels.TOO_FAST: f"{who} exceeded max_speed = {self.max_speed} m/s; reduce "
+            layout.TOO_FAST: f"{who} exceeded max_speed = {self.max_speed} m/s; reduce "
                               f"dt (now {self.dt:.3g} s) or check the set-up",
-            kernels.DEEP_OVERLAP: f"{who} overlaps by more than max_overlap = "
+            layout.DEEP_OVERLAP: f"{who} overlaps by more than max_overlap = "
                                   f"{self.max_overlap} of its radius; reduce dt (now "
                                   f"{self.dt:.3g} s) or the impact speed, or check that no "
                                   "particle starts inside a wall",
-            kernels.WALL_OVERFLOW: f"{who} has more wall elements near it than "
-                                   f"max_wall_candidates = {self._wall_work[0][0].shape[1]}; "
+            layout.WALL_OVERFLOW: f"{who} has more wall elements near it than "
+                                  f"max_wall_candidates = "
+                                  f"{self._wall_work.chunks.scratch.shape[1]}; "
                                    "raise it or use a coarser mesh",
         }[code]
         raise UnstableSimulationError(f"step {step}: {what}")
@@ -315,23 +399,24 @@ class Simulation:
 
     def contacts(self) -> int:
         """Number of particle-particle contacts at the latest step."""
-        start, _, _, touch = self._pairs[0][:4]
-        return int(touch[:start[-1]].sum())
+        book = self._pairs.book
+        return int(book.touch[:book.start[-1]].sum())
 
     def particle_contacts(self) -> Contacts:
         """Particle-particle contacts at the latest step, each once (i < j)."""
-        start, partner, hist, touch, owner = self._pairs[0][:5]
-        slot = np.nonzero(touch[:start[-1]])[0]
-        return Contacts(owner[slot].astype(np.int64), partner[slot].astype(np.int64),
-                        hist[6:9, slot].T.copy())
+        book = self._pairs.book
+        slot = np.nonzero(book.touch[:book.start[-1]])[0]
+        return Contacts(book.owner[slot].astype(np.int64), book.nbr[slot].astype(np.int64),
+                        book.hist[6:9, slot].T.copy())
 
     def wall_contacts(self) -> Contacts:
         """Particle-wall contacts at the latest step; ``j`` is the wall's index."""
-        near, _, start, elem, hist, touch = self._wall_books[0][:6]
-        m = int(np.count_nonzero(near >= 0))
-        sphere = np.repeat(near[:m], np.diff(start[:m + 1]))
-        slot = np.nonzero(touch[:start[m]])[0]
-        return Contacts(sphere[slot], self._group[elem[slot]], hist[6:9, slot].T.copy())
+        book = self._wall_books.book
+        m = int(np.count_nonzero(book.near >= 0))
+        sphere = np.repeat(book.near[:m], np.diff(book.start[:m + 1]))
+        slot = np.nonzero(book.touch[:book.start[m]])[0]
+        return Contacts(sphere[slot], self._group[book.elem[slot]],
+                        book.hist[6:9, slot].T.copy())
 
     def coordination_number(self) -> float:
         """Mean number of particle-particle contacts per sphere."""
@@ -339,24 +424,23 @@ class Simulation:
 
     def wall_geometry(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The wall elements where they are now: (kinds, geometry rows, wall index), copies
-        (``demcal.engine.kernels`` documents the rows)."""
-        kind, geom, _, _, group = self._walls[:5]
-        return kind.copy(), geom.copy(), group.copy()
+        (``demcal.engine.layout`` documents the rows)."""
+        w = self._walls
+        return w.kind.copy(), w.geom.copy(), w.group.copy()
 
     def wall_force(self, wall: int) -> np.ndarray:
         """Force [N] the particles exert on ``walls[wall]`` at the latest step."""
-        return self._wall_work[4][wall].copy()
+        return self._wall_work.chunks.load[wall].copy()
 
     def memory_bytes(self) -> int:
         """Bytes held in the arrays of the state, histories, walls and neighbour grid."""
         arrays = [*vars(self.state).values(), *vars(self.state.clumps).values(),
-                  *self._wall_books[0], *self._wall_books[1], *self._wall_books[2],
-                  *self._wall_work[0], *self._wall_work[1:], *self._walls,
-                  *self._grid,
-                  *self._pairs[0], *self._pairs[1], *self._pairs[2], *self._pairs[3],
+                  *(a for part in self._wall_books for a in part),
+                  *self._wall_work.chunks, *self._wall_work[1:], *self._walls, *self._grid,
+                  *(a for part in self._pairs for a in part),
                   self._force, self._torque, *self._est]
         return int(sum(a.nbytes for a in arrays if isinstance(a, np.ndarray)))
 
     def wall_impulse(self, wall: int) -> np.ndarray:
         """Time integral [N s] of the force on ``walls[wall]`` since the start."""
-        return self._wall_work[5][wall].copy()
+        return self._wall_work.impulse[wall].copy()

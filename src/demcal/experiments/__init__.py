@@ -13,6 +13,7 @@ from demcal.experiments.base import (
     ExperimentConfig,
     Result,
     replicate_seeds,
+    run_seeds,
 )
 from demcal.experiments.drop import DropTest
 from demcal.experiments.incline import InclineRollTest, InclineSlideTest, NoOnsetError
@@ -39,4 +40,5 @@ __all__ = [
     "Result",
     "replicate_seeds",
     "repose_angle",
+    "run_seeds",
 ]

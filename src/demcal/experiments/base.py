@@ -7,18 +7,21 @@ import hashlib
 import json
 import time
 from abc import ABC, abstractmethod
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Annotated, Any, ClassVar, Literal
+from typing import Annotated, Any, ClassVar
 
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 import demcal
-from demcal.contact.hertz_mindlin import LAW_REVISIONS, HertzMindlin
-from demcal.engine.simulation import Simulation
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.contact.rolling import ROLLING_LAWS, laws_for
+from demcal.engine.simulation import time_step
+from demcal.engine.state import ParticleState
+from demcal.engine.triggers import Outcome
 from demcal.errors import ConfigError, config_error_from_validation
-from demcal.liggghts import Deck, version
+from demcal.experiments.engines import ENGINES, Engine, EngineName, Observer, engine
 from demcal.materials import Interaction, Material, load_interaction, load_material
 
 Restitution = Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)]
@@ -30,20 +33,14 @@ PAPER_SYMBOLS = {
     "B1": "restitution", "B2": "static_friction", "B3": "rolling_friction",
 }
 
-Observer = tuple[int, Callable[[Simulation], None]]  # (every n steps, fn(sim))
-
-# The rolling laws each engine runs; the first is its default.
-ROLLING_MODELS = {"builtin": ("standard", "cdt_relative", "epsd"),
-                  "liggghts": ("epsd", "cdt_relative", "epsd2")}
 # Config fields that say how to run, not what: left out of a run's digest.
 RUN_ONLY = {"engine", "mpi_ranks"}
 
 
-def engine_version(engine: str) -> str:
-    """What simulates on ``engine``: demcal's version, with LIGGGHTS' (asked of the binary)."""
-    if engine == "liggghts":
-        return f"{version()} (demcal {demcal.__version__} deck)"
-    return demcal.__version__
+def engine_version(name: str) -> str:
+    """What simulates on engine ``name``: demcal's version, with LIGGGHTS' (asked of the
+    binary)."""
+    return engine(name).version()
 
 
 class ContactParameters(BaseModel):
@@ -93,13 +90,13 @@ class ExperimentConfig(BaseModel):
     ``ignored`` list), as the paper does "to avoid interference". ``engine``: demcal's own
     (``builtin``) or ``liggghts`` (on ``mpi_ranks`` MPI ranks). ``rolling_model``: by
     default ``standard`` (EDEM's, the paper's) on the built-in engine and ``epsd`` on
-    LIGGGHTS, which has no standard law (``ROLLING_MODELS``)."""
+    LIGGGHTS, which has no standard law (``demcal.contact.rolling``)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
     material: str = "soybean_sn29"
     wall_material: str = "acrylic"
-    engine: Literal["builtin", "liggghts"] = "builtin"
+    engine: EngineName = "builtin"
     mpi_ranks: Annotated[int, Field(ge=1, le=4096)] = 1
     rolling_model: str | None = None  # None: the engine's default (always set after)
     time_step_s: Annotated[float, Field(gt=0, le=1e-3)] | None = None
@@ -111,15 +108,15 @@ class ExperimentConfig(BaseModel):
         if not isinstance(raw, dict):
             return raw
         engine = raw.get("engine", "builtin")
-        allowed = ROLLING_MODELS.get(engine)
-        if allowed is None:
+        if engine not in ENGINES:
             return raw  # the Literal names the allowed engines
+        allowed = laws_for(engine)
         if raw.get("rolling_model") is None:
             raw = {**raw, "rolling_model": allowed[0]}
         if raw["rolling_model"] not in allowed:
             raise ValueError(f"rolling_model = {raw['rolling_model']!r}: engine = {engine!r} "
                              f"runs {', '.join(allowed)}")
-        if engine == "builtin" and raw.get("mpi_ranks", 1) != 1:
+        if not ENGINES[engine].mpi and raw.get("mpi_ranks", 1) != 1:
             raise ValueError(f"mpi_ranks = {raw['mpi_ranks']}: MPI is for engine = "
                              "'liggghts'; the built-in engine runs on threads")
         return raw
@@ -231,15 +228,11 @@ class Experiment(ABC):
         """An upper estimate of the run's particles and simulated time."""
 
     def _time_step(self, diameter: float) -> float:
-        """The time step a run of particles of ``diameter`` [m] takes (the engine's rule)."""
-        from demcal.contact.hertz_mindlin import rayleigh_time_step
-        from demcal.engine.simulation import DEFAULT_RAYLEIGH_FRACTION
-
+        """The time step a run of particles of ``diameter`` [m] takes (the engines' rule)."""
         if self.config.time_step_s is not None:
             return self.config.time_step_s
-        p = self.particle
-        return DEFAULT_RAYLEIGH_FRACTION * rayleigh_time_step(
-            0.5 * diameter, p.density, p.shear_modulus, p.poisson_ratio)
+        one = ParticleState.spheres(np.zeros((1, 3)), 0.5 * diameter, self.particle.density)
+        return time_step(HertzMindlin((self.particle, self.wall), ()), one)[0]
 
     def _check_size(self, size: RunSize) -> None:
         """Refuse a run that cannot finish or fit: its estimate and the limit named."""
@@ -267,8 +260,13 @@ class Experiment(ABC):
             return params.model_copy(update=dict.fromkeys(self.ignored, 0.0))
         return params
 
+    @property
+    def engine(self) -> Engine:
+        """The engine this test runs on (``demcal.experiments.engines``)."""
+        return engine(self.config.engine)
+
     def engine_version(self) -> str:
-        return engine_version(self.config.engine)
+        return self.engine.version()
 
     def digest(self, params: ContactParameters, seed: int) -> str:
         """SHA-256 of experiment, config, parameters, seed and engine version: a cache key
@@ -277,8 +275,8 @@ class Experiment(ABC):
                "params": params.model_dump(), "seed": seed, "engine": self.engine_version()}
         if self.protocol > 1:  # protocol 1 keeps the digests of before it was counted
             key["protocol"] = self.protocol
-        law = LAW_REVISIONS.get(self.config.rolling_model, 1)
-        if self.config.engine == "builtin" and law > 1:  # likewise per rolling law
+        law = ROLLING_LAWS[self.config.rolling_model].revision
+        if self.engine.law_revisions and law > 1:  # likewise per rolling law
             key["law_revision"] = law
         text = json.dumps(key, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()
@@ -290,48 +288,46 @@ class Experiment(ABC):
             params or ContactParameters.from_records(self.particle.name, self.wall.name))
         if not isinstance(seed, int | np.integer) or seed < 0:
             raise ConfigError(f"seed = {seed!r}: must be an integer >= 0")
+        if observers and not self.engine.observers:
+            raise ConfigError(f"{self.name}: observers (snapshots, VTK) watch the built-in "
+                              f"engine; with engine = {self.config.engine!r} use its dumps")
         t0 = time.perf_counter()
-        if self.config.engine == "liggghts":
-            if observers:
-                raise ConfigError(f"{self.name}: observers (snapshots, VTK) watch the built-in "
-                                  "engine; with engine = 'liggghts' use its dumps")
-            values, n, sim, arrays = self._run_liggghts(params, int(seed))
-        else:
-            values, n, sim, arrays = self._run(params, int(seed), list(observers))
-        return Result(self.name, values, n, sim.time, sim.step, time.perf_counter() - t0,
+        values, n, out, arrays = self._run(params, int(seed), list(observers))
+        return Result(self.name, values, n, out.time, out.step, time.perf_counter() - t0,
                       int(seed), params, self.config.model_dump(), self.digest(params, seed),
                       engine_version=self.engine_version(), arrays=arrays)
 
     def replicates(self, params: ContactParameters | None = None, count: int = 3,
                    seed: int = 0) -> list[Result]:
-        """``count`` runs with independent seeds spawned from ``seed``."""
+        """``count`` runs on ``run_seeds(seed, count)``."""
         if count < 1:
             raise ConfigError(f"replicates = {count}: must be >= 1")
-        return [self.run(params, s) for s in replicate_seeds(seed, count)]
+        return [self.run(params, s) for s in run_seeds(seed, count)]
 
     @abstractmethod
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]
-             ) -> tuple[dict[str, Any], int, Simulation, dict[str, np.ndarray]]:
-        ...
+             ) -> tuple[dict[str, Any], int, Outcome, dict[str, np.ndarray]]:
+        """The set-up and protocol, on ``self.engine`` (``_start``, the verbs, ``_finish``):
+        the measured values, the particle count, the last run's ``Outcome`` and any arrays
+        to keep."""
 
-    @abstractmethod
-    def _run_liggghts(self, params: ContactParameters, seed: int
-                      ) -> tuple[dict[str, Any], int, Any, dict[str, np.ndarray]]:
-        """The same set-up and measurement, simulated by LIGGGHTS (``demcal.liggghts``)."""
+    def _start(self, params: ContactParameters, state: ParticleState, walls, gravity,
+               observers: Sequence[Observer] = (), bounds=None):
+        """A run of this set-up on the test's engine, ready for the protocol's verbs."""
+        return self.engine.start(self.model(params), state, walls, gravity,
+                                 self.config.time_step_s, observers, bounds)
 
-    def _deck(self, params: ContactParameters, state, walls, gravity, **options) -> Deck:
-        return Deck(self.model(params), state, walls, gravity, dt=self.config.time_step_s,
-                    **options)
-
-    def _simulation(self, params: ContactParameters, state, walls, gravity, observers,
-                    **options) -> Simulation:
-        sim = Simulation(self.model(params), state, walls, gravity=gravity,
-                         dt=self.config.time_step_s, **options)
-        for every, fn in observers:
-            sim.add_observer(every, fn)
-        return sim
+    def _finish(self, run) -> Outcome:
+        return self.engine.finish(run, self.config.mpi_ranks)
 
 
 def replicate_seeds(seed: int, count: int) -> list[int]:
     """Independent seeds for ``count`` replicates (numpy's SeedSequence spawning)."""
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(count)]
+
+
+def run_seeds(seed: int, count: int) -> list[int]:
+    """The seeds of ``count`` runs asked for with ``seed``: ``seed`` itself for one run (a
+    single run is repeated by its own seed), else ``count`` independent seeds spawned from
+    it (``replicate_seeds``)."""
+    return [int(seed)] if count == 1 else replicate_seeds(seed, count)

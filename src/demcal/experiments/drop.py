@@ -20,6 +20,7 @@ from pydantic import Field
 
 from demcal import units
 from demcal.engine.state import ParticleState
+from demcal.engine.triggers import Particle
 from demcal.errors import DemcalError
 from demcal.experiments.base import (
     ContactParameters,
@@ -31,6 +32,7 @@ from demcal.experiments.base import (
 from demcal.geometry.walls import Plane
 
 G = 9.81
+MAX_CONTACT_STEPS = 100_000  # from release to the end of the contact
 
 
 class DropConfig(ExperimentConfig):
@@ -46,7 +48,9 @@ class DropTest(Experiment):
     Config = DropConfig
     ignored = ("wall_static_friction", "wall_rolling_friction", "static_friction",
                "rolling_friction")
-    protocol = 2  # 2: the rebound read from free flight, a step after leaving the plate
+    # 2: the rebound read from free flight, a step after leaving the plate; 3: the flight
+    # recorded by the protocol at full precision on either engine (LIGGGHTS: a 6-digit dump)
+    protocol = 3
 
     def _size(self) -> RunSize:
         c = self.config
@@ -65,42 +69,27 @@ class DropTest(Experiment):
         return state, plate, radius, height, math.sqrt(2.0 * height / G)
 
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
-        state, plate, radius, _, fall = self._setup()
-        sim = self._simulation(params, state, [plate], (0.0, 0.0, -G), observers)
-        sim.run(max(int(fall / sim.dt) - 5, 0))
-        z, vz = [state.position[0, 2]], [state.velocity[0, 2]]  # a sample every step
-        # on past the contact by two clear samples: the step that leaves the plate still
-        # takes the contact's last (damping) force, the next one is free flight
-        while not (len(z) > 2 and min(z) < radius
-                   and all(z[k] >= radius and vz[k] >= 0.0 for k in (-1, -2))):
-            sim.run(1)
-            z.append(state.position[0, 2])
-            vz.append(state.velocity[0, 2])
-            if len(z) > 100_000:
-                raise DemcalError("drop: the contact did not end within 100,000 steps")
-        values = rebound(np.array(z), np.array(vz), radius)
-        # run on to the apex so the simulated time and any observers cover the rebound
-        sim.run(int(state.velocity[0, 2] / G / sim.dt))
-        return values, 1, sim, {}
-
-    def _run_liggghts(self, params: ContactParameters, seed: int):
         state, plate, radius, height, fall = self._setup()
         half = 5 * radius
-        deck = self._deck(params, state, [plate], (0.0, 0.0, -G),
+        run = self._start(params, state, [plate], (0.0, 0.0, -G), observers,
                           bounds=((-half, -half, -radius), (half, half, height + 4 * radius)))
-        deck.run(max(int(fall / deck.dt) - 5, 0))
-        deck.dump("flight", 1)
-        deck.lines += ["variable z1 equal z[1]", "variable vz1 equal vz[1]"]
-        # after the impact: above the plate and rising (before it, vz < 0 throughout)
-        deck.run_until(f"${{z1}} >= {radius!r} && ${{vz1}} >= 0.0", 10, 100_000, "rebound")
-        deck.run(2)  # two samples of free flight after the first clear one, as on demcal
-        out = deck.execute(self.config.mpi_ranks)
-        if not out.printed.get("rebound"):
-            raise DemcalError("drop: the contact did not end within 100,000 steps (LIGGGHTS)")
-        frames = out.dumps["flight"]
-        z = np.array([f["z"][0] for f in frames])
-        vz = np.array([f["vz"][0] for f in frames])
-        return rebound(z, vz, radius), 1, out, {}
+        run.run(max(int(fall / run.dt) - 5, 0))
+        z, vz = Particle(0, "z"), Particle(0, "vz")
+        run.record("flight", (z, vz))  # a sample every step
+        # on past the contact: to the first sample clear of the plate and rising, and one
+        # more (the step that leaves the plate still takes the contact's last, damping, force)
+        run.run_until((z >= radius) & (vz >= 0.0), 1, MAX_CONTACT_STEPS, "rebound",
+                      required=True)
+        run.run(1)
+        run.stop_record("flight")
+        # on to the apex, so that the simulated time and any observers cover the rebound
+        run.run_until(vz <= 0.0, 10, int(2.0 * fall / run.dt) + 10, "apex")
+        out = self._finish(run)
+        if not out.reached("rebound"):
+            raise DemcalError(f"drop: the contact did not end within {MAX_CONTACT_STEPS:,} "
+                              f"steps ({self.config.engine})")
+        flight = out.series["flight"]
+        return rebound(flight[:, 1], flight[:, 2], radius), 1, out, {}
 
 
 def rebound(z: np.ndarray, vz: np.ndarray, radius: float) -> dict:

@@ -22,12 +22,12 @@ from __future__ import annotations
 import math
 from typing import Annotated
 
-import numpy as np
 from pydantic import Field
 
 from demcal import units
 from demcal.engine.clumps import ClumpTemplate
 from demcal.engine.state import ParticleState
+from demcal.engine.triggers import AtStart, CentreOfMass, Particle, Quantity
 from demcal.errors import ConfigError, DemcalError
 from demcal.experiments.base import (
     ContactParameters,
@@ -72,8 +72,9 @@ class RollConfig(TiltConfig):
 
 class _TiltTest(Experiment):
     """The ramp shared by the slide and roll tests. A subclass gives the body (``_state``),
-    the signal its criterion watches (``_signal`` on the built-in engine, ``_liggghts_signal``
-    as a LIGGGHTS formula: the same quantity) and the threshold; ``onset`` decides."""
+    the signal its criterion watches (``_signal``) and the threshold: the onset is the first
+    check at which the signal has risen above it (from its value when the tilt started, if
+    ``relative``)."""
 
     threshold: float  # SI, set by the subclass from its config
     relative: bool  # the signal counts from its value at the start of the tilt (else from 0)
@@ -104,42 +105,18 @@ class _TiltTest(Experiment):
 
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
         c, state = self.config, self._state()
-
-        def gravity(t):
-            a = math.radians(self.angle(t))
-            return G * math.sin(a), 0.0, -G * math.cos(a)
-
-        sim = self._simulation(params, state, [self._plate()], gravity, observers)
-        sim.run(int(c.settle_s / sim.dt))
-        reference = self._signal(sim) if self.relative else 0.0
-        every = self._every(sim.dt)
-        while self.angle(sim.time) < c.max_angle_deg:
-            sim.run(every)
-            if onset(self._signal(sim), reference, self.threshold):
-                return self._values(self.angle(sim.time)), state.n, sim, {}
-        raise self._no_onset()
-
-    def _run_liggghts(self, params: ContactParameters, seed: int):
-        c, state = self.config, self._state()
-        theta = (f"({c.start_angle_deg!r}+{c.tilt_rate_deg_s!r}*(v_t>{c.settle_s!r})*"
-                 f"(v_t-{c.settle_s!r}))*PI/180")
-        deck = self._deck(params, state, [self._plate()],
-                          (G, f"sin({theta})", "0.0", f"-cos({theta})"),
+        run = self._start(params, state, [self._plate()], TiltedGravity(self), observers,
                           bounds=((-0.1, -0.03, -0.01), (0.1, 0.03, 0.03)))
-        deck.run(int(c.settle_s / deck.dt))
-        signal = self._liggghts_signal()
-        deck.lines += [f"variable signal equal {signal}",  # $(): evaluated now, a constant
-                       f"variable reference equal {f'$({signal})' if self.relative else 0.0}"]
-        every = self._every(deck.dt)
+        run.run(int(c.settle_s / run.dt))
+        signal = self._signal()
+        rise = signal - AtStart(signal) if self.relative else signal
+        every = self._every(run.dt)
         ramp = (c.max_angle_deg - c.start_angle_deg) / c.tilt_rate_deg_s
-        deck.run_until(f"$(v_signal-v_reference) > {self.threshold!r}", every,
-                       int(ramp / deck.dt) + every, "onset",
-                       lines_each=(deck.row("ramp", "step", "v_signal", "v_reference"),))
-        out = deck.execute(self.config.mpi_ranks)
-        for step, value, reference in out.series.get("ramp", ()):
-            if onset(value, reference, self.threshold):
-                return self._values(self.angle(step * deck.dt)), state.n, out, {}
-        raise self._no_onset()
+        run.run_until(rise > self.threshold, every, int(ramp / run.dt) + every, "onset")
+        out = self._finish(run)
+        if not out.reached("onset"):
+            raise self._no_onset()
+        return self._values(self.angle(out.events["onset"] * out.dt)), state.n, out, {}
 
     def _values(self, angle: float) -> dict:
         """``slide_angle_deg`` / ``roll_angle_deg`` and how they were found."""
@@ -161,10 +138,23 @@ class _TiltTest(Experiment):
         return d * units.MM if d else self.particle.particle.diameter
 
 
-def onset(signal: float, reference: float, threshold: float) -> bool:
-    """The criterion of both tests: the watched quantity has risen by more than
-    ``threshold`` above its value when the tilt started."""
-    return bool(signal - reference > threshold)
+class TiltedGravity:
+    """Gravity tilted by the test's ramp: g (sin theta, 0, -cos theta) at time t, as a
+    function (the built-in engine) and as LIGGGHTS formulas of ``v_t`` (the deck)."""
+
+    def __init__(self, test: _TiltTest):
+        self.config = test.config
+        self.angle = test.angle
+
+    def __call__(self, t: float) -> tuple[float, float, float]:
+        a = math.radians(self.angle(t))
+        return G * math.sin(a), 0.0, -G * math.cos(a)
+
+    def liggghts(self) -> tuple:
+        c = self.config
+        theta = (f"({c.start_angle_deg!r}+{c.tilt_rate_deg_s!r}*(v_t>{c.settle_s!r})*"
+                 f"(v_t-{c.settle_s!r}))*PI/180")
+        return G, f"sin({theta})", "0.0", f"-cos({theta})"
 
 
 class InclineSlideTest(_TiltTest):
@@ -185,11 +175,8 @@ class InclineSlideTest(_TiltTest):
         # resting on the plate with a hair of overlap, so it starts in contact
         return ParticleState.clumped(plate, [[0.0, 0.0, 0.5 * d * 0.999]], self.particle.density)
 
-    def _signal(self, sim) -> float:  # the plate's position down the slope
-        return float(sim.state.clumps.position[0, 0])
-
-    def _liggghts_signal(self) -> str:
-        return "xcm(all,x)"
+    def _signal(self) -> Quantity:  # the plate's position down the slope
+        return CentreOfMass("x")
 
     def _criterion(self) -> str:
         return f"{self.config.threshold_mm} mm"
@@ -210,11 +197,8 @@ class InclineRollTest(_TiltTest):
         return ParticleState.spheres([[0.0, 0.0, 0.5 * d * 0.999]], 0.5 * d,
                                      self.particle.density)
 
-    def _signal(self, sim) -> float:  # the sphere's speed down the slope
-        return float(np.asarray(sim.state.velocity)[0, 0])
-
-    def _liggghts_signal(self) -> str:
-        return "vx[1]"
+    def _signal(self) -> Quantity:  # the sphere's speed down the slope
+        return Particle(0, "vx")
 
     def _criterion(self) -> str:
         return f"{self.config.threshold_mm_s} mm/s"

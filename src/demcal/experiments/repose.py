@@ -33,8 +33,8 @@ from pydantic import Field
 
 from demcal import units
 from demcal.engine.insertion import CylinderRegion, SizeDistribution, insert_spheres
-from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
+from demcal.engine.triggers import Elapsed, Outcome, PileTop
 from demcal.errors import ConfigError, DemcalError
 from demcal.experiments.angle import repose_angle
 from demcal.experiments.base import (
@@ -84,76 +84,39 @@ class CylinderLiftReposeTest(Experiment):
     protocol = 2  # 2: settled by the energy that moves the pile (spin about z left out)
 
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
-        def settle_fill(pos, rad, sleeve, top, rounds):
-            state = ParticleState.spheres(pos, rad, self.particle.density)
-            sim = self._simulation(params, state, [self._plate(), sleeve], (0.0, 0.0, -G),
-                                   observers, bounds=self._bounds(top))
-            self._settle(sim, f"while filling (round {rounds})")
-            keep = ~state.removed
-            return state.position[keep], state.radius[keep]
-
-        pos, rad, rounds = self._fill(seed, settle_fill)
-        state = ParticleState.spheres(pos, rad, self.particle.density)
-        c, cylinder = self.config, self._cylinder()
-        sim = self._simulation(params, state, [self._plate(), cylinder], (0.0, 0.0, -G),
-                               observers, bounds=self._bounds(cylinder.height))
-        sim.set_wall_velocity(1, (0.0, 0.0, c.lift_speed_m_s))
-        check = max(int(CHECK_EVERY_S / sim.dt), 1)
-        lift_time = 0.0
-        while True:  # lift until the bottom edge clears the pile
-            sim.run(check)
-            lift_time += check * sim.dt
-            tops = state.position[~state.removed, 2] + state.radius[~state.removed]
-            if c.lift_speed_m_s * lift_time > tops.max() + c.clearance_mm * units.MM:
-                break
-        sim.set_wall_velocity(1, (0.0, 0.0, 0.0))
-        settle_time = self._settle(sim, "after the lift")
-        keep = ~state.removed
-        values, arrays = self._measure(state.position[keep], state.radius[keep])
-        values.update(n_filled=len(rad), fill_rounds=rounds, lift_time_s=lift_time,
-                      settle_time_s=settle_time)
-        return values, len(rad), sim, arrays
-
-    def _run_liggghts(self, params: ContactParameters, seed: int):
-        c, ranks = self.config, self.config.mpi_ranks
+        c = self.config
 
         def settle_fill(pos, rad, sleeve, top, rounds):
             state = ParticleState.spheres(pos, rad, self.particle.density)
-            deck = self._deck(params, state, [self._plate(), sleeve], (0.0, 0.0, -G),
-                              bounds=self._bounds(top))
-            self._settle_deck(deck, "fill")
-            out = deck.execute(ranks)
+            run = self._start(params, state, [self._plate(), sleeve], (0.0, 0.0, -G),
+                              observers, bounds=self._bounds(top))
+            self._settle(run, "fill")
+            out = self._finish(run)
             self._check_settled(out, "fill", f"while filling (round {rounds})")
-            frame = out.final()
-            return self._positions(frame), frame["radius"]
+            return out.position, out.radius
 
         pos, rad, rounds = self._fill(seed, settle_fill)
         state = ParticleState.spheres(pos, rad, self.particle.density)
         cylinder = self._cylinder()
-        deck = self._deck(params, state, [self._plate(), cylinder], (0.0, 0.0, -G),
+        run = self._start(params, state, [self._plate(), cylinder], (0.0, 0.0, -G), observers,
                           bounds=self._bounds(cylinder.height))
-        check = max(int(CHECK_EVERY_S / deck.dt), 1)
-        deck.move_wall(1, (0.0, 0.0, c.lift_speed_m_s))
-        # lifted: how far the cylinder has risen (the deck starts at step 0)
-        deck.lines += [f"variable top atom z+{deck.radius_formula()}",
-                       "compute top all reduce max v_top",
-                       f"variable lifted equal {c.lift_speed_m_s!r}*step*dt"]
-        deck.thermo("c_top")
-        clear = c.clearance_mm * units.MM
-        lift_cap = int(10 * cylinder.height / c.lift_speed_m_s / deck.dt)
-        deck.run_until(f"${{lifted}} > $(c_top+{clear!r})", check, lift_cap, "lift")
-        deck.move_wall(1, (0.0, 0.0, 0.0))
-        self._settle_deck(deck, "settle")
-        out = deck.execute(ranks)
-        if not out.printed.get("lift"):
+        check = max(int(CHECK_EVERY_S / run.dt), 1)
+        run.set_wall_velocity(1, (0.0, 0.0, c.lift_speed_m_s))
+        # lift until the cylinder's bottom edge clears the pile
+        cleared = c.lift_speed_m_s * Elapsed() > PileTop() + c.clearance_mm * units.MM
+        lift_cap = int(10 * cylinder.height / c.lift_speed_m_s / run.dt)
+        run.run_until(cleared, check, lift_cap, "lift", required=True)
+        run.set_wall_velocity(1, (0.0, 0.0, 0.0))
+        self._settle(run, "settle")
+        out = self._finish(run)
+        if not out.reached("lift"):
             raise DemcalError(f"repose: the cylinder did not clear the pile within "
-                              f"{lift_cap * deck.dt:.3g} s of lift (LIGGGHTS)")
+                              f"{lift_cap * out.dt:.3g} s of lift")
         self._check_settled(out, "settle", "after the lift")
-        frame = out.final()
-        values, arrays = self._measure(self._positions(frame), frame["radius"])
-        lift, settled = out.printed["lift_step"], out.printed["settle_step"]
-        values.update(n_filled=len(rad), fill_rounds=rounds, lift_time_s=lift * deck.dt,
-                      settle_time_s=(settled - lift) * deck.dt)
+        values, arrays = self._measure(out.position, out.radius)
+        lift, settled = out.events["lift"], out.events["settle"]
+        values.update(n_filled=len(rad), fill_rounds=rounds, lift_time_s=lift * out.dt,
+                      settle_time_s=(settled - lift) * out.dt)
         return values, len(rad), out, arrays
 
     def _check(self) -> None:
@@ -254,34 +217,17 @@ class CylinderLiftReposeTest(Experiment):
                 values["repose_angle_image_error"] = str(err)
         return values, {"position": position.copy(), "radius": radius.copy()}
 
-    def _settle(self, sim: Simulation, when: str) -> float:
-        """Run until the moving energy per particle is below the threshold; its time [s]."""
-        state, c = sim.state, self.config
-        check = max(int(CHECK_EVERY_S / sim.dt), 1)
-        start = sim.time
-        while True:
-            sim.run(check)
-            left = int((~state.removed).sum())
-            energy = state.moving_energy() / max(left, 1)
-            if energy < c.settle_energy_j:
-                return sim.time - start
-            if sim.time - start > c.settle_cap_s:
-                keep = ~state.removed
-                raise self._not_settled(when, energy, state.position[keep],
-                                        state.radius[keep])
-
-    def _settle_deck(self, deck, label: str) -> None:
+    def _settle(self, run, label: str) -> None:
+        """Run until the moving energy per particle is below the threshold, checked every
+        ``CHECK_EVERY_S``, for at most ``settle_cap_s``."""
         c = self.config
-        check = max(int(CHECK_EVERY_S / deck.dt), 1)
-        deck.settle(c.settle_energy_j, check, int(c.settle_cap_s / deck.dt) + check, label)
-        deck.print_value(f"{label}_energy", "v_kepp")
-        deck.write_final()
+        check = max(int(CHECK_EVERY_S / run.dt), 1)
+        run.settle(c.settle_energy_j, check, int(c.settle_cap_s / run.dt) + check, label,
+                   required=True)
 
-    def _check_settled(self, out, label: str, when: str) -> None:
-        if not out.printed.get(label):
-            frame = out.final()
-            raise self._not_settled(when, out.printed[f"{label}_energy"],
-                                    self._positions(frame), frame["radius"])
+    def _check_settled(self, out: Outcome, label: str, when: str) -> None:
+        if not out.reached(label):
+            raise self._not_settled(when, out.energy[label], out.position, out.radius)
 
     def _not_settled(self, when, energy, position, radius) -> PileNotSettledError:
         c = self.config
@@ -290,10 +236,6 @@ class CylinderLiftReposeTest(Experiment):
             f"particle after settle_cap_s = {c.settle_cap_s} s (settle_energy_j = "
             f"{c.settle_energy_j:g}); raise settle_cap_s or check the parameters",
             position.copy(), radius.copy())
-
-    @staticmethod
-    def _positions(frame) -> np.ndarray:
-        return np.column_stack([frame["x"], frame["y"], frame["z"]])
 
     def _plate(self) -> Plate:
         size = self.config.plate_size_mm * units.MM

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from demcal.engine import kernels
+from demcal.engine import layout
 from demcal.errors import ConfigError
 
 Velocity = tuple[float, float, float] | Callable[[float], object]
@@ -59,12 +59,12 @@ class Wall:
         return v
 
     def elements(self) -> tuple[np.ndarray, np.ndarray]:
-        """(kinds (E,), geometry rows (E, GEOM)) for the kernels."""
+        """(kinds (E,), geometry rows (E, GEOM)) for the layout."""
         raise NotImplementedError
 
 
 def _rows(kind: int, *values) -> tuple[np.ndarray, np.ndarray]:
-    row = np.zeros((1, kernels.GEOM))
+    row = np.zeros((1, layout.GEOM))
     flat = np.concatenate([np.atleast_1d(np.asarray(v, dtype=float)) for v in values])
     row[0, :flat.size] = flat
     return np.array([kind], dtype=np.int64), row
@@ -85,7 +85,7 @@ class Plane(Wall):
         self.normal = tuple(_unit(self.normal, "Plane normal"))
 
     def elements(self):
-        return _rows(kernels.PLANE, self.point, self.normal)
+        return _rows(layout.PLANE, self.point, self.normal)
 
 
 @dataclass
@@ -109,7 +109,7 @@ class Plate(Wall):
                      _positive(self.size[1], "Plate size[1]"))
 
     def elements(self):
-        return _rows(kernels.PLATE, self.center, self.normal, self.axis,
+        return _rows(layout.PLATE, self.center, self.normal, self.axis,
                      0.5 * self.size[0], 0.5 * self.size[1])
 
 
@@ -133,7 +133,7 @@ class Cylinder(Wall):
         self.height = _positive(self.height, "Cylinder height")
 
     def elements(self):
-        return _rows(kernels.CYLINDER, self.base, self.axis, self.radius, self.height)
+        return _rows(layout.CYLINDER, self.base, self.axis, self.radius, self.height)
 
 
 @dataclass
@@ -212,7 +212,7 @@ class Mesh(Wall):
 
     def elements(self):
         tri = self.vertices[self.faces].reshape(-1, 9)
-        rows = np.zeros((tri.shape[0], kernels.GEOM))
+        rows = np.zeros((tri.shape[0], layout.GEOM))
         rows[:, :9] = tri
         normal = np.cross(tri[:, 3:6] - tri[:, :3], tri[:, 6:9] - tri[:, :3])
         norm = np.linalg.norm(normal, axis=1, keepdims=True)
@@ -224,4 +224,4 @@ class Mesh(Wall):
         rows[:, 12:15] = np.cross(n, b - a)
         rows[:, 15:18] = np.cross(n, c - b)
         rows[:, 18:21] = np.cross(n, a - c)
-        return np.full(tri.shape[0], kernels.TRIANGLE, dtype=np.int64), rows
+        return np.full(tri.shape[0], layout.TRIANGLE, dtype=np.int64), rows

@@ -19,17 +19,16 @@ from pydantic import BaseModel, ValidationError
 
 import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
-from demcal.errors import ConfigError, DemcalError, config_error_from_validation
-from demcal.experiments.base import ROLLING_MODELS, ContactParameters
+from demcal.contact.rolling import DEFAULT_ROLLING, ROLLING_LAWS
+from demcal.errors import ConfigError, DemcalError
+from demcal.experiments.base import ContactParameters
 from demcal.files import read_text
-from demcal.liggghts.deck import MIN_RESTITUTION, MIN_YOUNG, ROLLING, material_lines
+from demcal.liggghts.deck import MIN_RESTITUTION, MIN_YOUNG, material_lines
 from demcal.materials import Interaction, Material, load_material
 
 FORMAT = "demcal-calibration"
 ENGINES = ("liggghts", "yade", "edem", "json")
 SUFFIX = {"liggghts": ".liggghts", "yade": ".py", "edem": ".csv", "json": ".json"}
-# demcal's rolling laws -> LIGGGHTS' (EDEM's standard law written as its nearest, cdt)
-LIGGGHTS_ROLLING = {"standard": "cdt", **ROLLING}
 
 
 class ExportError(DemcalError):
@@ -52,29 +51,20 @@ class CalibratedSet(BaseModel):
 
     @classmethod
     def from_campaign(cls, out: str | Path) -> CalibratedSet:
-        from demcal.calibration.campaign import read_results
+        from demcal.calibration.results import CampaignResult
 
         out = Path(out)
-        r = read_results(out)
-        cfg = r["config"]
-        try:
-            params = ContactParameters(
-                **{f"wall_{k}": v for k, v in r["particle_wall"].items()},
-                **r["particle_particle"])
-        except ValidationError as err:
-            raise config_error_from_validation(err, str(out / "results.json")) from None
-        material = cfg["material"]
-        particle = load_material(out / "material.toml" if material == "measurements"
-                                 else material)
-        wall = load_material(cfg["wall_material"], "wall_material")
-        wall_pair, pair = params.interactions(particle.name, wall.name)
-        engine = cfg.get("engine", "builtin")
-        rolling = (cfg.get("experiments", {}).get("repose", {}).get("rolling_model")
-                   or ROLLING_MODELS[engine][0])
+        r = CampaignResult.read(out)
+        cfg = r.campaign_config()
+        particle = load_material(out / "material.toml" if cfg.material == "measurements"
+                                 else cfg.material)
+        wall = load_material(cfg.wall_material, "wall_material")
+        wall_pair, pair = r.contact_parameters().interactions(particle.name, wall.name)
+        rolling = (cfg.experiments.get("repose", {}).get("rolling_model")
+                   or DEFAULT_ROLLING[cfg.engine])
         return cls(particle=particle, wall=wall, particle_wall=wall_pair,
-                   particle_particle=pair, rolling_model=rolling,
-                   complete=bool(r.get("complete", True)),
-                   source=f"demcal {r.get('engine_version', '?')} campaign {out.resolve()}")
+                   particle_particle=pair, rolling_model=rolling, complete=r.complete,
+                   source=f"demcal {r.engine_version or '?'} campaign {out.resolve()}")
 
     @classmethod
     def from_json(cls, path: str | Path) -> CalibratedSet:
@@ -118,7 +108,7 @@ class CalibratedSet(BaseModel):
             if not MIN_RESTITUTION < inter.restitution <= 1.0:
                 raise ExportError(f"liggghts: restitution of {'-'.join(inter.materials)} = "
                                   f"{inter.restitution:.4g}: LIGGGHTS needs 0.05 < e <= 1")
-        roll = LIGGGHTS_ROLLING[self.rolling_model]
+        roll = ROLLING_LAWS[self.rolling_model].export_liggghts
         lines = [
             f"# {self._title()}",
             f"# atom type 1 = {p.name} (particles), 2 = {w.name} (walls); SI units.",

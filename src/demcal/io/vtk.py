@@ -16,7 +16,7 @@ from xml.sax.saxutils import quoteattr
 import meshio
 import numpy as np
 
-from demcal.engine import kernels
+from demcal.engine import layout
 from demcal.files import write_atomic
 
 CYLINDER_SEGMENTS = 48
@@ -100,12 +100,12 @@ def write_walls(path: str | Path, kind: np.ndarray, geom: np.ndarray, group: np.
 
 
 def _triangulate(kind: int, g: np.ndarray, plane_size: float):
-    """(vertices, triangles) of one wall element; see ``kernels.closest_point`` for rows."""
-    if kind == kernels.TRIANGLE:
+    """(vertices, triangles) of one wall element; see ``demcal.engine.layout`` for rows."""
+    if kind == layout.TRIANGLE:
         return g[:9].reshape(3, 3), np.array([[0, 1, 2]])
-    if kind in (kernels.PLANE, kernels.PLATE):
+    if kind in (layout.PLANE, layout.PLATE):
         centre, normal = g[0:3], g[3:6]
-        if kind == kernels.PLATE:
+        if kind == layout.PLATE:
             u, hu, hv = g[6:9], g[9], g[10]
         else:
             u = np.cross(normal, [1.0, 0.0, 0.0] if abs(normal[0]) < 0.9 else [0.0, 1.0, 0.0])
@@ -115,7 +115,7 @@ def _triangulate(kind: int, g: np.ndarray, plane_size: float):
         corners = [centre + a * hu * u + b * hv * v for a, b in
                    ((-1, -1), (1, -1), (1, 1), (-1, 1))]
         return np.array(corners), np.array([[0, 1, 2], [0, 2, 3]])
-    if kind == kernels.CYLINDER:
+    if kind == layout.CYLINDER:
         base, axis, radius, height = g[0:3], g[3:6], g[6], g[7]
         u = np.cross(axis, [1.0, 0.0, 0.0] if abs(axis[0]) < 0.9 else [0.0, 1.0, 0.0])
         u /= np.linalg.norm(u)

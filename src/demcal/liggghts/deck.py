@@ -24,29 +24,27 @@ from pathlib import Path
 
 import numpy as np
 
-from demcal.contact.hertz_mindlin import HertzMindlin, rayleigh_time_step
-from demcal.engine.simulation import DEFAULT_RAYLEIGH_FRACTION, UnstableTimestepError
+from demcal.contact.hertz_mindlin import HertzMindlin
+from demcal.contact.rolling import rolling_law
+from demcal.engine.simulation import time_step
 from demcal.engine.state import ParticleState
+from demcal.engine.triggers import Condition, Outcome, Quantity
 from demcal.errors import ConfigError
 from demcal.geometry.walls import Cylinder, Mesh, Plane, Plate, Wall
 from demcal.liggghts import binary
 from demcal.liggghts.dump import read_dump
 
-# demcal's rolling-model names -> LIGGGHTS' (EDEM's "standard" has no LIGGGHTS counterpart)
-ROLLING = {"cdt_relative": "cdt", "epsd": "epsd", "epsd2": "epsd2"}
 MIN_YOUNG = 5e6  # Pa: LIGGGHTS refuses softer materials
 MIN_RESTITUTION = 0.05  # LIGGGHTS refuses restitution <= 0.05
 DUMP_COLUMNS = "id type radius x y z vx vy vz omegax omegay omegaz"
 PRINT = "DEMCAL"  # prefix of the values a protocol prints for Python to read back
+END = "demcal_end"  # the script's last label: a required run_until that failed jumps there
 
 
 def check_model(model: HertzMindlin) -> str:
     """LIGGGHTS' name of the model's rolling law; ``ConfigError`` for what LIGGGHTS cannot
     run (a rolling law it lacks, E < 5 MPa, e <= 0.05)."""
-    if model.rolling not in ROLLING:
-        raise ConfigError(f"rolling_model = {model.rolling!r}: LIGGGHTS has no such rolling "
-                          "law (EDEM's standard per-particle torque is demcal's own); allowed "
-                          "with engine = 'liggghts': " + ", ".join(ROLLING))
+    law = rolling_law(model.rolling, "liggghts")
     for m in model.materials:
         if m.youngs_modulus < MIN_YOUNG:
             raise ConfigError(f"material {m.name}: youngs_modulus = {m.youngs_modulus:.4g} Pa: "
@@ -55,7 +53,7 @@ def check_model(model: HertzMindlin) -> str:
         if not MIN_RESTITUTION < inter.restitution <= 1.0:
             raise ConfigError(f"restitution of {'-'.join(inter.materials)} = "
                               f"{inter.restitution:.4g}: LIGGGHTS needs 0.05 < e <= 1")
-    return ROLLING[model.rolling]
+    return law.liggghts
 
 
 def num(v: float) -> str:
@@ -98,20 +96,6 @@ def material_lines(model: HertzMindlin) -> list[str]:
 
 def contact_model(model: HertzMindlin) -> str:
     return f"model hertz tangential history rolling_friction {check_model(model)}"
-
-
-def time_step(model: HertzMindlin, state: ParticleState, dt: float | None) -> float:
-    """demcal's rule: 20 % of the smallest Rayleigh time, or ``dt`` if it is below that."""
-    mats = model.materials
-    rayleigh = min(rayleigh_time_step(r, mats[k].density, mats[k].shear_modulus,
-                                      mats[k].poisson_ratio)
-                   for r, k in zip(state.radius, state.material_type, strict=True))
-    if dt is None:
-        return float(DEFAULT_RAYLEIGH_FRACTION * rayleigh)
-    if dt > rayleigh:
-        raise UnstableTimestepError(f"dt = {dt:.3g} s exceeds the Rayleigh time "
-                                    f"{rayleigh:.3g} s; use dt <= {0.2 * rayleigh:.3g} s (20 %)")
-    return float(dt)
 
 
 def wall_mesh(wall: Wall) -> Mesh:
@@ -208,10 +192,12 @@ class Deck:
 
     def __post_init__(self) -> None:
         self.contact = contact_model(self.model)
-        self.dt = time_step(self.model, self.state, self.dt)
+        self.dt = time_step(self.model, self.state, self.dt)[0]
         self._mesh_of: dict[int, str] = {}
         self._moving: set[int] = set()  # walls with a move/mesh fix now
         self._energy = False  # the settle energy's computes are defined
+        self._computes: set[str] = set()
+        self._required: set[str] = set()
         self._thermo = ["step", "atoms"]
         self._header()
 
@@ -291,6 +277,8 @@ class Deck:
 
     def _gravity(self) -> None:
         g = self.gravity
+        if hasattr(g, "liggghts"):  # a function of time that writes itself as formulas
+            g = g.liggghts()
         if all(isinstance(c, int | float) for c in g):
             mag = math.sqrt(sum(c * c for c in g))
             if mag == 0.0:  # no gravity: no fix (its direction would be 0/0)
@@ -387,32 +375,45 @@ class Deck:
         self.lines += ["thermo_style custom " + " ".join(self._thermo),
                        "thermo_modify lost ignore norm no"]
 
-    def run_until(self, condition: str, every: int, cap_steps: int, label: str,
-                  lines_each: tuple[str, ...] = ()) -> None:
-        """Run chunks of ``every`` steps until ``condition`` (a LIGGGHTS boolean of ``$``
-        variables) holds or ``cap_steps`` pass; prints ``label`` 1 if it held, 0 if not."""
+    def run_until(self, condition: Condition | str, every: int, cap_steps: int, label: str,
+                  required: bool = False, lines_each: tuple[str, ...] = (),
+                  report: tuple[str, str] | None = None) -> None:
+        """Run chunks of ``every`` steps until ``condition`` (a ``triggers.Condition``, or a
+        LIGGGHTS boolean of ``$`` variables) holds or ``cap_steps`` pass; prints ``label`` 1
+        if it held, 0 if not, ``label_step`` and the ``report`` (key, formula) then.
+        ``required``: if it did not hold, the script skips to its end (``finish``)."""
         every = max(int(every), 1)
+        if required:
+            self._required.add(label)
+        then = f"\"print '{PRINT} {label}_step $(step)'\""
+        if report:
+            then += f" \"print '{PRINT} {report[0]} $({report[1]})'\""
+        lines = [f"variable {label}_start equal $(step)"]  # $(): a constant now
+        if not isinstance(condition, str):
+            for q in condition.frozen():
+                lines.append(f"variable {label}_{q.key} equal $({q.q.formula(self, label)})")
+            condition = condition.formula(self, label)
+        fail = f"jump SELF {END}" if required else f"jump SELF {label}_done"
         # the first chunk sets up (computes and fixes defined since the last run need it);
         # the others skip it: a set-up mid-contact would damp with the full-step velocity
         self.lines += [
-            f"variable {label}_end equal $(step+{int(cap_steps)})",  # $(): a constant now
+            *lines,
+            f"variable {label}_end equal $(step+{int(cap_steps)})",
             f"run {every} post no",
             f"label {label}_loop",
             *lines_each,
-            f'if "{condition}" then "print \'{PRINT} {label} 1\'" "jump SELF {label}_done"',
-            f'if "$(step) >= ${{{label}_end}}" then '
-            f'"print \'{PRINT} {label} 0\'" "jump SELF {label}_done"',
+            f'if "{condition}" then "print \'{PRINT} {label} 1\'" {then} '
+            f'"jump SELF {label}_done"',
+            f'if "$(step) >= ${{{label}_end}}" then "print \'{PRINT} {label} 0\'" {then} '
+            f'"{fail}"',
             f"run {every} pre no post no",
             f"jump SELF {label}_loop",
             f"label {label}_done",
-            f'print "{PRINT} {label}_step $(step)"',
         ]
 
-    def settle(self, energy_per_particle: float, every: int, cap_steps: int,
-               label: str) -> None:
-        """Run until the kinetic energy per particle left in the box, of translation and of
-        rotation about horizontal axes (``ParticleState.moving_energy``), is below
-        ``energy_per_particle`` [J]."""
+    def moving_energy(self) -> str:
+        """The formula of the kinetic energy per particle left in the box, of translation and
+        of rotation about horizontal axes (``ParticleState.moving_energy``)."""
         if not self._energy:
             self._energy = True
             # (count < 1) keeps an emptied box from dividing by zero (no max() in LIGGGHTS)
@@ -424,7 +425,62 @@ class Deck:
                 f"variable kepp equal (c_{PRINT}ke+c_{PRINT}tumble)/"
                 f"(count(all)+(count(all)<1))"]
             self.thermo(f"c_{PRINT}ke", f"c_{PRINT}tumble", "v_kepp")
-        self.run_until(f"${{kepp}} < {num(energy_per_particle)}", every, cap_steps, label)
+        return "v_kepp"
+
+    def compute(self, name: str, *lines: str) -> str:
+        """Define the compute ``name`` by ``lines`` once, kept current at every run's end
+        (a thermo item); returns ``c_name``."""
+        if name not in self._computes:
+            self._computes.add(name)
+            self.lines += list(lines)
+            self.thermo(f"c_{name}")
+        return f"c_{name}"
+
+    def settle(self, energy_per_particle: float, every: int, cap_steps: int, label: str,
+               required: bool = False) -> None:
+        """Run until the moving energy per particle (``moving_energy``) is below
+        ``energy_per_particle`` [J]; prints it as ``label_energy``."""
+        energy = self.moving_energy()
+        self.run_until(f"${{kepp}} < {num(energy_per_particle)}", every, cap_steps, label,
+                       required, report=(f"{label}_energy", energy))
+
+    def set_wall_velocity(self, wall: int, velocity) -> None:
+        """From now on move ``walls[wall]`` at ``velocity``, a constant vector [m/s]."""
+        if callable(velocity):
+            raise ConfigError(f"wall {wall}: the LIGGGHTS deck moves walls at constant "
+                              "velocities, not functions of time")
+        self.move_wall(wall, tuple(float(v) for v in velocity))
+
+    def record(self, name: str, quantities: tuple[Quantity, ...], every: int = 1) -> None:
+        """From now on, every ``every`` steps (and now), print a row (step, quantities...) of
+        series ``name``."""
+        row = " ".join(["$(step)", *(f"$({q.formula(self, name)})" for q in quantities)])
+        self.lines += [f'print "{PRINT}> {name} {row}"',
+                       f'fix {name} all print {int(every)} "{PRINT}> {name} {row}" '
+                       "screen yes"]
+
+    def stop_record(self, name: str) -> None:
+        self.lines.append(f"unfix {name}")
+
+    def finish(self, ranks: int = 1, folder: Path | None = None) -> Outcome:
+        """Run the deck (``execute``) with the final state dumped, and read its ``Outcome``."""
+        self.lines.append(f"label {END}")
+        self.write_final()
+        out = self.execute(ranks, folder)
+        frame = out.final()
+        events, energy = {}, {}
+        for key, value in out.printed.items():
+            if key.endswith("_step") and key[:-5] in out.printed:
+                label = key[:-5]
+                events[label] = int(value) if out.printed[label] == 1 else None
+            elif key.endswith("_energy"):
+                energy[key[:-7]] = value
+        halted = next((k for k, v in events.items() if v is None and k in self._required),
+                      None)
+        return Outcome(np.column_stack([frame["x"], frame["y"], frame["z"]]),
+                       np.asarray(frame["radius"]),
+                       np.column_stack([frame["vx"], frame["vy"], frame["vz"]]), events,
+                       energy, out.series, out.step, out.dt, halted)
 
     # ------------------------------------------------------------------ running
 

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import demcal
+from demcal.calibration.results import ParticleStage, Pile
 from demcal.doe.designs import Design, Factor
 from demcal.experiments.angle import repose_angle
 from demcal.experiments.base import PAPER_SYMBOLS
@@ -46,14 +47,14 @@ def build_report(out: str | Path) -> Path:
     _material(page, data)
     for stage in WALL:
         _wall_stage(page, data, stage)
-    particle = data.stage("particle") or {}
+    particle = data.stage("particle") or ParticleStage()
     _ascent(page, data, particle)
     surface, alpha = _ccd(page, data, particle)
     if surface is not None:
         _surfaces(page, data, particle, surface, alpha)
     _refinement(page, particle)
     _optimisation(page, particle)
-    if surface is not None and "uncertainty" in particle:
+    if surface is not None and particle.uncertainty is not None:
         _uncertainty(page, data, particle, surface, alpha)
     _verification(page, data)
     _pile(page, data)
@@ -80,13 +81,13 @@ def _header(page: Page, data: CampaignData) -> None:
               f"<b>{html.escape(c.wall_material)}</b>; campaign {status}. "
               f"Generated {datetime.datetime.now().isoformat(timespec='seconds')} by demcal "
               f"{demcal.__version__} (engine of the runs: "
-              f"{html.escape(str(r.get('engine_version')))}); rolling-friction law <code>"
+              f"{html.escape(str(r.engine_version))}); rolling-friction law <code>"
               f"{html.escape(rolling)}</code>; campaign seed {c.seed}.")
     src = data.properties.source
     if src is not None:
         page.text("Bench data: " + html.escape(src.citation or "") +
                   (f" doi:{html.escape(src.doi)}" if src.doi else ""))
-    t = r.get("targets", {})
+    t = r.targets
     page.text("Bench targets: " + ", ".join(f"{html.escape(k)} = {v:.4g}" for k, v in t.items()
                                             if v is not None))
 
@@ -94,14 +95,13 @@ def _header(page: Page, data: CampaignData) -> None:
 def _parameters(page: Page, data: CampaignData) -> None:
     page.heading("Calibrated parameter set", "parameters")
     r = data.results
-    got = {**{f"wall_{k}": v for k, v in r.get("particle_wall", {}).items()},
-           **r.get("particle_particle", {})}
+    got = r.contact_parameters().model_dump()
     rows = []
     for name, label in LABEL.items():
         stage = name if name in WALL else "particle"  # each wall parameter is its own stage
         info = data.stage(stage)
-        calibrated = info is not None and not info.get("skipped") and (
-            stage != "particle" or "optimum" in info)
+        calibrated = info is not None and not info.skipped and (
+            stage != "particle" or info.optimum is not None)
         ref = getattr(data.reference, name) if data.reference is not None else None
         value = got.get(name)
         diff = (100 * (value - ref) / ref if calibrated and ref else None)
@@ -150,66 +150,65 @@ def _wall_stage(page: Page, data: CampaignData, stage: str) -> None:
     if info is None:
         _pending(page, data, [stage, f"{stage}_verification"])
         return
-    if info.get("skipped"):
-        page.text(f"Skipped by the config; {name} = {info['value']:.4g} kept.", "note")
+    if info.skipped:
+        page.text(f"Skipped by the config; {name} = {info.value:.4g} kept.", "note")
         return
-    levels, reps = np.asarray(info["levels"]), np.asarray(info["replicates"])
+    levels, reps = np.asarray(info.levels), np.asarray(info.replicates)
     page.figure(f"{stage}_curve", figures.calibration_curve(
-        levels, reps, info["curve"], info["target"], info["value"], name, response,
-        info["r2"]), f"{name}: sweep, quadratic fit and its inverse at the bench value "
-                     f"{info['target']:.4g}.")
+        levels, reps, info.curve, info.target, info.value, name, response, info.r2),
+        f"{name}: sweep, quadratic fit and its inverse at the bench value "
+        f"{info.target:.4g}.")
     page.table(None, [name, *(f"run {i + 1}" for i in range(reps.shape[1])), "mean"],
-               [[lv, *row, m] for lv, row, m in zip(levels, reps.tolist(), info["means"],
+               [[lv, *row, m] for lv, row, m in zip(levels, reps.tolist(), info.means,
                                                       strict=True)])
-    page.text(f"Fit: <code>{html.escape(info['equation'])}</code>, R² = {info['r2']:.5f}, "
-              f"adjusted R² = {info['r2_adj']:.5f}. Inverse at {info['target']:.4g}: "
-              f"<b>{name} = {info['value']:.4f}</b>. Verification runs at it: "
-              + ", ".join(f"{v:.4g}" for v in info["verification"])
-              + f" (error of the mean {info['verification_error_percent']:.2f} %).")
+    page.text(f"Fit: <code>{html.escape(info.equation)}</code>, R² = {info.r2:.5f}, "
+              f"adjusted R² = {info.r2_adj:.5f}. Inverse at {info.target:.4g}: "
+              f"<b>{name} = {info.value:.4f}</b>. Verification runs at it: "
+              + ", ".join(f"{v:.4g}" for v in info.verification)
+              + f" (error of the mean {info.verification_error_percent:.2f} %).")
 
 
-def _ascent(page: Page, data: CampaignData, particle: dict) -> None:
+def _ascent(page: Page, data: CampaignData, particle: ParticleStage) -> None:
     page.heading("Steepest ascent (Table 4)", "ascent")
-    a = particle.get("ascent")
+    a = particle.ascent
     if a is None:
         _pending(page, data, ["particle_ascent"])
         return
-    target = data.results["targets"]["repose_angle_deg"]
-    piles = a.get("piles_deg") or [[ang] for ang in a["angles_deg"]]
+    target = data.results.targets["repose_angle_deg"]
+    piles = a.piles_deg or [[ang] for ang in a.angles_deg]
     rows = [[i + 1, *lv, len(p), *(["no standing pile", ""] if ang is None else
                                    [ang, 100 * abs(ang - target) / target])]
-            for i, (lv, ang, p) in enumerate(zip(a["levels"], a["angles_deg"], piles,
-                                                 strict=True))]
+            for i, (lv, ang, p) in enumerate(zip(a.levels, a.angles_deg, piles, strict=True))]
     page.table(None, ["level", "B1", "B2", "B3", "piles", "mean angle °",
                       "relative error %"], rows)
-    page.figure("ascent", figures.ascent(a["angles_deg"], target, a["best_level"]),
-                f"Steepest-ascent path: level {a['best_level']} is nearest the bench angle; "
+    page.figure("ascent", figures.ascent(a.angles_deg, target, a.best_level),
+                f"Steepest-ascent path: level {a.best_level} is nearest the bench angle; "
                 "its neighbours bound the CCD"
                 + (" (the mean of the level's piles, every level on the same seeds)."
                    if len(piles[0]) > 1 else "."))
-    if a.get("region_note"):
-        page.text(html.escape(a["region_note"]) + ".")
+    if a.region_note:
+        page.text(html.escape(a.region_note) + ".")
 
 
-def _ccd(page: Page, data: CampaignData, particle: dict):
+def _ccd(page: Page, data: CampaignData, particle: ParticleStage):
     page.heading("Central composite design (Table 6) and ANOVA (Table 7)", "ccd")
-    ccd = particle.get("ccd")
+    ccd = particle.ccd
     if ccd is None:
         _pending(page, data, ["particle_ccd"])
         return None, None
-    names = list(ccd["factors"])
-    factors = tuple(Factor(n, *ccd["factors"][n]) for n in names)
-    design = Design(ccd["kind"], factors, np.asarray(ccd["coded"]))
-    angles = np.asarray(ccd["angles_deg"])
+    names = list(ccd.factors)
+    factors = tuple(Factor(n, *ccd.factors[n]) for n in names)
+    design = Design(ccd.kind, factors, np.asarray(ccd.coded))
+    angles = np.asarray(ccd.angles_deg)
     rows = [[i + 1, *c, *x, y] for i, (c, x, y) in enumerate(zip(
         design.coded.tolist(), design.actual.tolist(), angles.tolist(), strict=True))]
     syms = [SYMBOL[n] for n in names]
-    replicated = particle.get("method", "paper") == "replicated"
-    label = f"mean of {ccd['piles_per_point']} piles °" if replicated else "angle °"
+    replicated = particle.method == "replicated"
+    label = f"mean of {ccd.piles_per_point} piles °" if replicated else "angle °"
     page.table("particle_ccd_coded", ["std", *(f"{s} coded" for s in syms), *syms, label],
                rows)
     if replicated:
-        surface = _surface_of_runs(factors, particle["runs"])
+        surface = _surface_of_runs(factors, particle.runs)
         _excluded(page, particle)
     else:
         surface = fit_response_surface(design, angles)
@@ -226,7 +225,7 @@ def _ccd(page: Page, data: CampaignData, particle: dict):
     if replicated:
         page.text("Model in actual units: <code>" + html.escape(surface.equation()) + "</code>, "
                   f"fitted on every standing pile ({len(surface.response)}: the CCD's "
-                  f"{particle['ccd']['piles_per_point']} piles a run and the refinement's), "
+                  f"{ccd.piles_per_point} piles a run and the refinement's), "
                   "so pure error is the scatter of true replicates and lack of fit is tested "
                   "against it. The CCD table shows each run's mean. p < 0.01 very "
                   "significant (**), < 0.05 significant (*).")
@@ -238,62 +237,62 @@ def _ccd(page: Page, data: CampaignData, particle: dict):
     return surface, float(np.abs(design.coded).max())
 
 
-def _surface_of_runs(factors, runs: list[dict]):
+def _surface_of_runs(factors, runs: list[Pile]):
     """The replicated method's quadratic: every standing pile of the CCD and refinement."""
     from demcal.rsm.refine import fit_runs
 
-    coded = np.array([[f.code(r[f.name]) for f in factors] for r in runs])
-    response = np.array([np.nan if r["collapsed"] else r["angle_deg"] for r in runs])
+    coded = np.array([[f.code(getattr(r, f.name)) for f in factors] for r in runs])
+    response = np.array([np.nan if r.collapsed else r.angle_deg for r in runs])
     return fit_runs(factors, coded, response)
 
 
-def _excluded(page: Page, particle: dict) -> None:
-    out = particle.get("excluded") or []
+def _excluded(page: Page, particle: ParticleStage) -> None:
+    out = particle.excluded
     if not out:
         page.text("No pile collapsed: every pile of the CCD and the refinement is in the fit.")
         return
-    syms = [SYMBOL[n] for n in particle["ccd"]["factors"]]
-    page.table("excluded_piles", ["stage", *syms, "pile", "angle °", "why left out"],
-               [[r["stage"], *(r[n] for n in particle["ccd"]["factors"]), r["replicate"] + 1,
-                 r["angle_deg"], r["reason"]] for r in out])
+    names = list(particle.ccd.factors)
+    page.table("excluded_piles", ["stage", *(SYMBOL[n] for n in names), "pile", "angle °",
+                                  "why left out"],
+               [[r.stage, *(getattr(r, n) for n in names), r.replicate + 1, r.angle_deg,
+                 r.reason] for r in out])
     page.text(f"{len(out)} pile(s) collapsed and are left out of the fit: a pile that runs "
               "out into a monolayer measures 0° in some direction, a cliff no quadratic "
               "follows.")
 
 
-def _refinement(page: Page, particle: dict) -> None:
-    ref = particle.get("refinement")
+def _refinement(page: Page, particle: ParticleStage) -> None:
+    ref = particle.refinement
     if ref is None:
         return
     page.heading("Refinement", "refinement")
     page.table("refinement_steps", ["refit", "piles in the fit", "predicted °",
                                     "95 % half-width °", "residual df"],
-               [[i + 1, st["runs"], st["predicted_deg"], st["half_width_deg"], st["df"]]
-                for i, st in enumerate(ref["steps"])])
+               [[i + 1, st.runs, st.predicted_deg, st.half_width_deg, st.df]
+                for i, st in enumerate(ref.steps)])
     how = (f"It stopped when the 95 % interval of the predicted mean at the solution was "
-           f"within ±{ref['tolerance_deg']:g}° (±{ref['half_width_deg']:.2f}°)."
-           if ref["met"] else
-           f"<b>It stopped on the simulation budget</b> ({ref['budget']} simulations for the "
-           f"particle stage) with the interval at ±{ref['half_width_deg']:.2f}°, short of "
-           f"the ±{ref['tolerance_deg']:g}° asked: raise <code>[particle] budget</code> to "
+           f"within ±{ref.tolerance_deg:g}° (±{ref.half_width_deg:.2f}°)."
+           if ref.met else
+           f"<b>It stopped on the simulation budget</b> ({ref.budget} simulations for the "
+           f"particle stage) with the interval at ±{ref.half_width_deg:.2f}°, short of "
+           f"the ±{ref.tolerance_deg:g}° asked: raise <code>[particle] budget</code> to "
            "narrow it.")
-    page.text(f"After the CCD, {ref['added']} piles were added in batches, each where it "
+    page.text(f"After the CCD, {ref.added} piles were added in batches, each where it "
               "shrinks the variance of the fitted mean most at the solution and on the "
               "target contour beside it (the quadratic's variance is known before a pile is "
               "run), and the model was refitted after each batch. " + how)
 
 
-def _uncertainty(page: Page, data: CampaignData, particle: dict, surface, alpha: float
-                 ) -> None:
+def _uncertainty(page: Page, data: CampaignData, particle: ParticleStage, surface,
+                 alpha: float) -> None:
     from demcal.rsm.refine import Target
 
     page.heading("How well the set is known", "uncertainty")
-    u = particle["uncertainty"]
-    t = u["target"]
-    target = Target(t["value_deg"], t["standard_error_deg"],
-                    float("inf") if t.get("df") is None else t["df"])
+    u = particle.uncertainty
+    t = u.target
+    target = Target(t.value_deg, t.standard_error_deg, float("inf") if t.df is None else t.df)
     names = surface.names
-    point = np.array([f.code(particle["optimum"][f.name]) for f in surface.factors])
+    point = np.array([f.code(particle.optimum[f.name]) for f in surface.factors])
     j = names.index("rolling_friction")
     for a in (k for k in range(len(names)) if k != j):
         held = [n for k, n in enumerate(names) if k not in (a, j)]
@@ -303,16 +302,16 @@ def _uncertainty(page: Page, data: CampaignData, particle: dict, surface, alpha:
                     f"{names[a]} and {names[j]}, {', '.join(held)} held at the set (star); "
                     "shaded: the parameters whose predicted mean the data cannot tell from "
                     "the target at 95 % (fit and target uncertainty); grey: other angles.")
-    lo, hi = u["rolling_friction_interval"]
-    opens = u["rolling_friction_interval_open"]
+    lo, hi = u.rolling_friction_interval
+    opens = u.rolling_friction_interval_open
     page.text(
         "With one response and three parameters the answer is a surface, not a point: the "
         "set reported is the point of the target contour nearest the design centre (coded "
         "units), the rule the paper used. "
-        f"Predicted mean there: {u['predicted_deg']:.2f}° (95 % interval "
-        f"{u['ci95_deg'][0]:.2f}-{u['ci95_deg'][1]:.2f}°). Bench target {target.value:.3g}°"
-        + (f" ± {t['standard_error_deg']:.2f}° (standard error of its repeats)"
-           if t["standard_error_deg"] else " (given as one value: no repeats, so taken as "
+        f"Predicted mean there: {u.predicted_deg:.2f}° (95 % interval "
+        f"{u.ci95_deg[0]:.2f}-{u.ci95_deg[1]:.2f}°). Bench target {target.value:.3g}°"
+        + (f" ± {t.standard_error_deg:.2f}° (standard error of its repeats)"
+           if t.standard_error_deg else " (given as one value: no repeats, so taken as "
            "exact)")
         + f". With {SYMBOL['restitution']} and {SYMBOL['static_friction']} held, "
         f"<b>{SYMBOL['rolling_friction']} from {lo:.4g}"
@@ -321,7 +320,7 @@ def _uncertainty(page: Page, data: CampaignData, particle: dict, surface, alpha:
         + "</b> gives a predicted mean the data cannot tell from the target at 95 %.")
 
 
-def _surfaces(page: Page, data, particle: dict, surface, alpha: float) -> None:
+def _surfaces(page: Page, data, particle: ParticleStage, surface, alpha: float) -> None:
     page.heading("Response surfaces", "surfaces")
     names = surface.names
     for a, b in figures.factor_pairs(len(names)):
@@ -335,18 +334,18 @@ def _surfaces(page: Page, data, particle: dict, surface, alpha: float) -> None:
                 "Predicted against simulated angle, every design point.")
 
 
-def _optimisation(page: Page, particle: dict) -> None:
+def _optimisation(page: Page, particle: ParticleStage) -> None:
     page.heading("Optimisation", "optimisation")
-    sols = particle.get("solutions")
+    sols = particle.solutions
     if not sols:
         page.text("Not finished yet.", "pending")
         return
-    names = list(sols[0]["actual"])
+    names = list(sols[0].actual)
     page.table("optimisation_solutions",
                ["rank", *(SYMBOL.get(n, n) for n in names), "predicted °", "desirability",
                 "coded distance to centre"],
-               [[i + 1, *(s["actual"][n] for n in names), s["predicted_deg"],
-                 s["desirability"], s["distance_to_centre"]] for i, s in enumerate(sols)])
+               [[i + 1, *(s.actual[n] for n in names), s.predicted_deg, s.desirability,
+                 s.distance_to_centre] for i, s in enumerate(sols)])
     page.text("Desirability of the target angle (Derringer-Suich), multi-start over the "
               "design's coded box; ties go to the solution nearest the design centre "
               "(rank 1 is the calibrated set).")
@@ -354,32 +353,31 @@ def _optimisation(page: Page, particle: dict) -> None:
 
 def _verification(page: Page, data: CampaignData) -> None:
     page.heading("Verification (Table 8)", "verification")
-    v = data.results.get("verification")
-    if not v:
+    v = data.results.verification
+    if v is None:
         _pending(page, data, ["particle_verification"])
         return
-    target = v["target_deg"]
-    rows = [[i + 1, a, 100 * abs(a - target) / target]
-            for i, a in enumerate(v["replicates_deg"])]
+    target = v.target_deg
+    rows = [[i + 1, a, 100 * abs(a - target) / target] for i, a in enumerate(v.replicates_deg)]
     page.table(None, ["replicate", "angle °", "relative error %"], rows)
-    reps = v["replicates_deg"]
-    if len(reps) < 2 or v.get("ci95_deg") is None:
-        page.text(f"Bench {target:.3g}°; model prediction {v['predicted_deg']:.3f}°; simulated "
-                  f"{v['mean_deg']:.3f}° (one pile: no interval), relative error "
-                  f"<b>{v['mean_relative_error_percent']:.2f} %</b>.")
+    reps = v.replicates_deg
+    if len(reps) < 2 or v.std_deg is None:
+        page.text(f"Bench {target:.3g}°; model prediction {v.predicted_deg:.3f}°; simulated "
+                  f"{v.mean_deg:.3f}° (one pile: no interval), relative error "
+                  f"<b>{v.mean_relative_error_percent:.2f} %</b>.")
         return
-    lo, hi = v["ci95_deg"]
-    std = v["std_deg"]
+    lo, hi = v.ci95_deg
+    std = v.std_deg
     page.text(
         f"{len(reps)} fresh piles (seeds no design point used) at the calibrated set: mean "
-        f"<b>{v['mean_deg']:.2f}°</b>, 95 % interval <b>{lo:.2f}-{hi:.2f}°</b> (standard "
-        f"deviation of one pile {std:.2f}°, standard error {v['standard_error_deg']:.2f}°); "
-        f"bench {target:.3g}° is " + ("inside" if v["target_in_ci"] else "<b>outside</b>")
-        + f" the interval; model prediction {v['predicted_deg']:.2f}°. Relative error of the "
-        f"mean {v['relative_error_of_mean_percent']:.2f} %.")
+        f"<b>{v.mean_deg:.2f}°</b>, 95 % interval <b>{lo:.2f}-{hi:.2f}°</b> (standard "
+        f"deviation of one pile {std:.2f}°, standard error {v.standard_error_deg:.2f}°); "
+        f"bench {target:.3g}° is " + ("inside" if v.target_in_ci else "<b>outside</b>")
+        + f" the interval; model prediction {v.predicted_deg:.2f}°. Relative error of the "
+        f"mean {v.relative_error_of_mean_percent:.2f} %.")
     page.text(
         "The paper's metric, the mean of the per-pile relative errors "
-        f"({v['mean_relative_error_percent']:.2f} % here), measures the scatter of one pile "
+        f"({v.mean_relative_error_percent:.2f} % here), measures the scatter of one pile "
         "more than the calibration: with piles scattering by σ about a mean that is exactly "
         "on target it is σ √(2/π) / target, "
         f"{100 * std * (2 / np.pi) ** 0.5 / target:.1f} % at this σ of {std:.2f}° "
@@ -413,7 +411,9 @@ def _run_statistics(page: Page, data: CampaignData) -> None:
             data.stages]
     page.table("run_statistics", ["stage", "planned", "succeeded", "failed",
                                   "simulation time s (sum over workers)"], rows)
-    page.text(f"{r.get('simulations', 0)} simulations run, {r.get('reused_runs', 0)} reused "
-              f"from the store; campaign wall time {r.get('wall_time_s', 0.0):.0f} s on the "
-              f"<code>{html.escape(str(r.get('executor', '?')))}</code> executor. Every run "
-              "is in OUT/runs.sqlite (<code>demcal runs OUT --csv</code>).")
+    n = r.runs
+    rests = (f"The results rest on {n.distinct} distinct simulations; the last invocation "
+             if n.distinct is not None else "The last invocation ")
+    page.text(rests + f"simulated {n.simulated} and reused {n.reused} from the store, in "
+              f"{n.wall_time_s:.0f} s on the <code>{html.escape(r.executor)}</code> "
+              "executor. Every run is in OUT/runs.sqlite (<code>demcal runs OUT --csv</code>).")

@@ -7,15 +7,13 @@ from __future__ import annotations
 import zipfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 import numpy as np
-from pydantic import ValidationError
 
-from demcal.calibration.campaign import read_results
 from demcal.calibration.config import CampaignConfig
+from demcal.calibration.results import CampaignResult
 from demcal.calibration.store import RunStore, StoredRun
-from demcal.errors import ConfigError, DemcalError, config_error_from_validation
+from demcal.errors import ConfigError, DemcalError
 from demcal.experiments import ContactParameters
 from demcal.materials import (
     BenchMeasurements,
@@ -33,7 +31,7 @@ class ReportError(DemcalError):
 @dataclass
 class CampaignData:
     out: Path
-    results: dict[str, Any]
+    results: CampaignResult
     config: CampaignConfig
     runs: list[StoredRun]
     stages: list[tuple[str, int, int, int]]  # (stage, planned, succeeded, failed)
@@ -44,16 +42,11 @@ class CampaignData:
     @classmethod
     def load(cls, out: str | Path) -> CampaignData:
         out = Path(out)
-        path = out / "results.json"
         try:
-            results = read_results(out)
+            results = CampaignResult.read(out)
+            config = results.campaign_config()
         except ConfigError as err:
             raise ReportError(str(err)) from None
-        try:
-            config = CampaignConfig.model_validate(results["config"])
-        except ValidationError as err:
-            raise ReportError(str(config_error_from_validation(
-                err, f"{path}: config"))) from None
         runs, stages = [], []
         if (out / "runs.sqlite").is_file():
             store = RunStore(out / "runs.sqlite")
@@ -72,10 +65,11 @@ class CampaignData:
 
     @property
     def complete(self) -> bool:
-        return bool(self.results.get("complete"))
+        return self.results.complete
 
-    def stage(self, name: str) -> dict[str, Any] | None:
-        return self.results.get("stages", {}).get(name)
+    def stage(self, name: str):
+        """The stage's part of the results (``WallStage``, ``ParticleStage``), or None."""
+        return self.results.stages.get(name)
 
     def runs_of(self, stage: str) -> list[StoredRun]:
         return [r for r in self.runs if r.stage == stage and r.status == "succeeded"]
@@ -94,8 +88,8 @@ class CampaignData:
     def pile(self) -> tuple[str, dict[str, np.ndarray]] | None:
         """A simulated pile to draw: the first verification run at the calibrated set, else
         the latest repose run with a stored pile; (caption, arrays)."""
-        verification = self.results.get("verification", {})
-        for i, digest in enumerate(verification.get("digests", [])):
+        verification = self.results.verification
+        for i, digest in enumerate(verification.digests if verification else []):
             arrays = self.arrays(digest)
             if arrays is not None:
                 return f"verification replicate {i + 1} at the calibrated parameters", arrays
