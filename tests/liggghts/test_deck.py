@@ -203,7 +203,7 @@ def test_digests_part_engines_and_keep_the_builtin_ones(monkeypatch):
         "material": "soybean_sn29", "wall_material": "acrylic", "rolling_model": "standard",
         "time_step_s": None, "zero_ignored": True, "release_height_mm": 250.0,
         "diameter_mm": None}, "params": PAPER.model_dump(), "seed": 0,
-        "engine": demcal.__version__, "protocol": 2}, sort_keys=True)
+        "engine": demcal.__version__, "protocol": 3}, sort_keys=True)
     assert test.digest(PAPER, 0) == hashlib.sha256(before.encode()).hexdigest()
     # a rolling law whose implementation changed carries its revision: new digests
     cdt = DropTest(rolling_model="cdt_relative")

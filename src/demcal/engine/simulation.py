@@ -102,6 +102,10 @@ class Contacts:
 class Simulation:
     """Spheres and clumps with Hertz-Mindlin contacts between themselves and walls.
 
+    Run it with ``run(steps)``, or with the protocol verbs ``run_until`` (a
+    ``triggers.Condition``), ``settle``, ``record``, ``set_wall_velocity`` and ``finish``,
+    which ``demcal.liggghts.Deck`` offers too: a bench test written in them runs on either.
+
     Parameters
     ----------
     model : the contact model (materials, pair parameters, rolling law).
@@ -309,7 +313,7 @@ class Simulation:
         every = max(int(every), 1)
         start = {"step": self.step}
         for q in condition.frozen():
-            start[q.key] = q.q.value(self, start)
+            start[q] = q.q.value(self, start)
         end = self.step + int(cap_steps)
         while True:
             self.run(every)

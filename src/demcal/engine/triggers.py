@@ -13,7 +13,7 @@ states its protocol once:
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -28,7 +28,7 @@ def _num(x: float) -> str:
 class Quantity:
     """A number of the system, evaluated at the end of a chunk of steps."""
 
-    def value(self, sim, start: dict[str, Any]) -> float:
+    def value(self, sim, start: dict[Any, Any]) -> float:
         """Its value on ``sim`` (a ``Simulation``); ``start`` holds what ``AtStart`` froze."""
         raise NotImplementedError
 
@@ -120,29 +120,19 @@ class Scaled(Quantity):
 
 @dataclass(frozen=True, eq=False)
 class AtStart(Quantity):
-    """``q``'s value when the ``run_until`` watching it began (a reference level)."""
+    """``q``'s value when the ``run_until`` watching it began (a reference level); the
+    engine keeps it under this object (``start[self]``, a deck variable)."""
 
     q: Quantity
-    key: str = field(default_factory=lambda: f"ref{next(_KEYS)}")
 
     def value(self, sim, start):
-        return start[self.key]
+        return start[self]
 
     def formula(self, deck, label):
-        return f"v_{label}_{self.key}"
+        return deck.frozen_variable(label, self)
 
     def frozen(self):
         return [self]
-
-
-def _counter():
-    k = 0
-    while True:
-        k += 1
-        yield k
-
-
-_KEYS = _counter()
 
 
 class Elapsed(Quantity):
@@ -223,7 +213,7 @@ class MovingEnergy(Quantity):
 class Condition:
     """A boolean of quantities, checked at the end of each chunk of a ``run_until``."""
 
-    def holds(self, sim, start: dict[str, Any]) -> bool:
+    def holds(self, sim, start: dict[Any, Any]) -> bool:
         raise NotImplementedError
 
     def formula(self, deck, label: str) -> str:

@@ -1,7 +1,8 @@
 """Virtual bench tests on the engine: drop, incline slide and roll, cylinder-lift repose.
 
 Each is an ``Experiment``: a validated config (the paper's set-up by default), and
-``run(params, seed) -> Result`` with the measured values, cost and a digest to cache by.
+``run(params, seed) -> Result`` with the measured values, cost and a digest to cache by. Each
+writes its protocol once; ``engines.ENGINES`` runs it on demcal's engine or LIGGGHTS.
 ``EXPERIMENTS`` maps the CLI names to the classes.
 """
 

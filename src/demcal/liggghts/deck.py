@@ -5,9 +5,11 @@ model becomes ``fix property/global`` tables over atom types (type k + 1 = the m
 material k), the particles a data file (free spheres integrated by ``nve/sphere``, each clump
 a ``fix rigid`` body), walls ``wall/gran`` primitives (planes on a coordinate axis) or
 ``mesh/surface`` STL files (plates, cylinders, meshes), gravity a ``fix gravity`` whose
-direction may be a formula of the time ``v_t``. An experiment then appends its protocol
-(``run``, ``move_wall``, ``settle``, ``run_until``, ``dump``) and calls ``execute``, which
-writes the folder, runs LIGGGHTS and returns a ``DeckRun`` (screen output, dumps, prints).
+direction may be a formula of the time ``v_t``. The protocol is written in the verbs
+``Simulation`` offers (``run``, ``run_until`` and ``settle`` on a ``triggers.Condition``,
+``set_wall_velocity``, ``record``); ``finish`` writes the folder, runs LIGGGHTS and returns
+the same ``triggers.Outcome`` the built-in engine does (``execute`` gives the raw
+``DeckRun``: screen output, dumps, prints).
 
 Where LIGGGHTS' physics differs from demcal's, and what it refuses, is in docs/physics.md;
 ``check_model`` refuses it here first, with the field and the limit.
@@ -179,6 +181,8 @@ class DeckRun:
 
 @dataclass
 class Deck:
+    """A LIGGGHTS run of the set-up demcal's engine takes (module docstring)."""
+
     model: HertzMindlin
     state: ParticleState
     walls: list[Wall]
@@ -198,6 +202,7 @@ class Deck:
         self._energy = False  # the settle energy's computes are defined
         self._computes: set[str] = set()
         self._required: set[str] = set()
+        self._frozen: dict[tuple, str] = {}  # (label, AtStart) -> its variable
         self._thermo = ["step", "atoms"]
         self._header()
 
@@ -390,8 +395,9 @@ class Deck:
             then += f" \"print '{PRINT} {report[0]} $({report[1]})'\""
         lines = [f"variable {label}_start equal $(step)"]  # $(): a constant now
         if not isinstance(condition, str):
-            for q in condition.frozen():
-                lines.append(f"variable {label}_{q.key} equal $({q.q.formula(self, label)})")
+            for k, q in enumerate(condition.frozen()):
+                self._frozen[(label, q)] = f"{label}_ref{k}"
+                lines.append(f"variable {label}_ref{k} equal $({q.q.formula(self, label)})")
             condition = condition.formula(self, label)
         fail = f"jump SELF {END}" if required else f"jump SELF {label}_done"
         # the first chunk sets up (computes and fixes defined since the last run need it);
@@ -410,6 +416,10 @@ class Deck:
             f"jump SELF {label}_loop",
             f"label {label}_done",
         ]
+
+    def frozen_variable(self, label: str, q) -> str:
+        """The variable holding ``triggers.AtStart`` q's value at the start of ``label``."""
+        return f"v_{self._frozen[(label, q)]}"
 
     def moving_energy(self) -> str:
         """The formula of the kinetic energy per particle left in the box, of translation and
