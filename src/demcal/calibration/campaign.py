@@ -37,7 +37,7 @@ from demcal.calibration.store import RunStore
 from demcal.doe.designs import Design, Factor, central_composite, steepest_ascent, sweep
 from demcal.errors import ConfigError, DemcalError
 from demcal.experiments import EXPERIMENTS, ContactParameters
-from demcal.experiments.base import engine_version
+from demcal.experiments.engines import engine
 from demcal.materials import (
     builtin_measurements,
     derive_properties,
@@ -133,7 +133,7 @@ class Campaign:
         c = self.config
         # LIGGGHTS: its binary and version asked before anything runs (a missing one fails
         # here, with how to install it); every stored run names it
-        self.engine_version = engine_version(c.engine)
+        self.engine_version = engine(c.engine).version()
         if c.material != "measurements":  # a name or file: checked before its bench data
             load_material(c.material, "material")
         load_material(c.wall_material, "wall_material")
@@ -641,11 +641,6 @@ def _standing_region(path: Design, piles, best: int, factors: list[Factor]):
             "collapsed: the CCD's low side moved halfway to the best level ("
             + ", ".join(f"{f.name} {f.low:.4g}" for f in moved) + ")")
     return moved, note
-
-
-def read_results(out: str | Path) -> CampaignResult:
-    """OUT/results.json (``CampaignResult.read``)."""
-    return CampaignResult.read(out)
 
 
 def verification_summary(angles, target: float, level: float = 0.95) -> dict[str, Any]:

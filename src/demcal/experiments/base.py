@@ -37,12 +37,6 @@ PAPER_SYMBOLS = {
 RUN_ONLY = {"engine", "mpi_ranks"}
 
 
-def engine_version(name: str) -> str:
-    """What simulates on engine ``name``: demcal's version, with LIGGGHTS' (asked of the
-    binary)."""
-    return engine(name).version()
-
-
 class ContactParameters(BaseModel):
     """The contact parameters of a run: particle-wall (the paper's e, A2, A3) and
     particle-particle (B1, B2, B3). Defaults: the paper's calibrated SN29-acrylic values."""
