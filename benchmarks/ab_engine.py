@@ -1,11 +1,13 @@
 """An A/B of two versions of the engine on the same case, alternating processes.
 
 Usage: python benchmarks/ab_engine.py OLD_SRC NEW_SRC [--rounds K] [--threads T] [--n N]
+[--case box|repose]
 
 OLD_SRC and NEW_SRC are ``src`` folders of two checkouts (for example a ``git worktree`` of
 the commit before a change, and this one). Each round runs the old and then the new engine
-in a fresh process on the box of ``benchmarks/engine.py`` (N beans settled 15,000 untimed
-steps), and times 4 x 1,000 steps; a process reports its best. The table shows each
+in a fresh process on a case of ``benchmarks/engine.py``: the box (N beans settled 15,000
+untimed steps, then 4 x 1,000 steps timed; a process reports its best), or the repose case
+(mesh walls, a moving cylinder: its whole run timed, as engine.py times it). The table shows each
 round's figures and each version's best over the rounds: on this shared VM one engine's
 speed drifts by tens of per cent within minutes, so only the alternation and the best of
 many rounds resolve a few per cent.
@@ -41,10 +43,18 @@ for _ in range(4):
 print(best / (1000 * {n}) * 1e6, sim.contacts())
 """
 
+CHILD_REPOSE = """
+import sys
+sys.path.insert(0, {bench!r})
+import engine
+run = engine.run_demcal(engine.repose_case(), threads={threads})
+print(run["seconds"] / run["work"] * 1e6, run["left"])
+"""
 
-def _run(src: str, n: int, threads: int) -> tuple[float, int]:
+
+def _run(src: str, n: int, threads: int, case: str) -> tuple[float, int]:
     here = os.path.dirname(os.path.abspath(__file__))
-    code = CHILD.format(bench=here, n=n, threads=threads)
+    code = (CHILD if case == "box" else CHILD_REPOSE).format(bench=here, n=n, threads=threads)
     env = {**os.environ, "PYTHONPATH": os.path.abspath(src)}
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                          text=True, check=True).stdout.split()
@@ -58,15 +68,18 @@ def main() -> None:
     parser.add_argument("--rounds", type=int, default=5)
     parser.add_argument("--threads", type=int, default=1)
     parser.add_argument("--n", type=int, default=10_000, help="beans in the box")
+    parser.add_argument("--case", choices=("box", "repose"), default="box")
     args = parser.parse_args()
     for src in (args.old_src, args.new_src):
         if not os.path.isdir(os.path.join(src, "demcal")):
             parser.error(f"{src}: not a src folder holding demcal/")
-    print(f"box {args.n:,}, {args.threads} thread(s), µs per particle-step")
-    print(f"{'round':>5} {'old':>8} {'new':>8} {'new/old':>8} {'contacts old/new':>18}")
+    what = f"box {args.n:,}" if args.case == "box" else "repose"
+    print(f"{what}, {args.threads} thread(s), µs per particle-step")
+    count = "contacts" if args.case == "box" else "left"
+    print(f"{'round':>5} {'old':>8} {'new':>8} {'new/old':>8} {count + ' old/new':>18}")
     best = {"old": float("inf"), "new": float("inf")}
     for k in range(args.rounds):
-        (a, ca), (b, cb) = (_run(s, args.n, args.threads)
+        (a, ca), (b, cb) = (_run(s, args.n, args.threads, args.case)
                             for s in (args.old_src, args.new_src))
         best["old"], best["new"] = min(best["old"], a), min(best["new"], b)
         print(f"{k + 1:>5} {a:>8.4f} {b:>8.4f} {b / a:>8.3f} {f'{ca}/{cb}':>18}")

@@ -46,3 +46,18 @@ def pytest_runtest_makereport(item, call):
         report.outcome = "failed"
         report.longrepr = f"skipped where no test may skip (DEMCAL_NO_SKIPS=1): {reason}"
     return report
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The engine's compile in this test process (CI starts from a cold cache): its
+    seconds, the specialisations compiled and where numba cached them. Subprocesses a test
+    starts compile (or load) on their own."""
+    import sys
+
+    jit = sys.modules.get("demcal.engine.jit")
+    if jit is None:
+        return
+    terminalreporter.write_line(
+        f"demcal engine: {jit.COMPILE.seconds:.0f} s compiling {jit.COMPILE.kernels} "
+        f"specialisations in the test process (0: all loaded from the cache); cache: "
+        f"{jit.cache_folder()}")

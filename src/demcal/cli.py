@@ -346,22 +346,55 @@ def _experiment_options(args: list[str], cls) -> tuple[dict, dict]:
     return params, config
 
 
+COMPILING = ("compiling the DEM engine for this machine: once per demcal version, up to a "
+             "minute; later runs load it from numba's cache (demcal engine warm-up does it "
+             "ahead)")
+
+
+@contextmanager
+def _compile_notice(say, status=None):
+    """While the engine's kernels compile: ``COMPILING`` said once (``say``), and
+    ``status(text)`` (a spinner's line) told when a compile begins and ends."""
+    from demcal.engine.jit import COMPILE
+
+    said = []
+
+    def herald(starting: bool) -> None:
+        if starting and not said:
+            said.append(True)
+            say(COMPILING)
+        if status is not None:
+            status(f"compiling the engine ({COMPILE.seconds:.0f} s so far)" if starting
+                   else "running")
+
+    COMPILE.heralds.append(herald)
+    try:
+        yield
+    finally:
+        COMPILE.heralds.remove(herald)
+
+
 @contextmanager
 def _progress(show: bool):
-    """An observer factory: a spinner with the simulated time of the running replicate."""
+    """An observer factory: a spinner with the simulated time of the running replicate,
+    and the compile notice."""
     from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 
+    err = Console(stderr=True)
     if not show:
-        yield lambda label: (10_000, lambda sim: None)
+        with _compile_notice(lambda text: err.print(text, highlight=False)):
+            yield lambda label: (10_000, lambda sim: None)
         return
     with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
-                  console=Console(stderr=True), transient=True) as bar:
+                  console=err, transient=True) as bar:
         task = bar.add_task("starting")
 
         def watch(label):
             return 2_000, lambda sim: bar.update(task, description=f"{label}: simulated "
                                                  f"{sim.time:.2f} s, {sim.state.n} particles")
-        yield watch
+        with _compile_notice(lambda text: bar.console.print(text, highlight=False),
+                             lambda text: bar.update(task, description=text)):
+            yield watch
 
 
 def _print_results(name: str, results) -> None:
@@ -384,6 +417,12 @@ def _print_results(name: str, results) -> None:
         main = Summary.of([r.values[heads[0]] for r in results])
         console.print(f"{heads[0]}: mean {main.mean:.4g}, std {main.std:.3g} over {main.n} "
                       "replicates")
+    compiled = sum(r.compile_time_s for r in results)
+    if compiled > 0:
+        from demcal.engine.jit import cache_folder
+
+        console.print(f"compiled the engine in {compiled:.1f} s (not in 'wall s'); cached in "
+                      f"{cache_folder()}", highlight=False)
 
 
 # ---------------------------------------------------------------- design of experiments
@@ -593,7 +632,7 @@ def calibrate(
                                                        "%(message)s"))
                 logger.setLevel(logging.INFO)
                 logger.addHandler(handler)
-                with _stage_bars() as progress:
+                with _stage_bars() as (progress, say), _compile_notice(say):
                     campaign.executor, campaign.progress = pool, progress
                     results = campaign.run()
         finally:
@@ -671,7 +710,7 @@ def _stage_bars():
             if stage not in tasks:
                 tasks[stage] = bar.add_task(stage, total=total)
             bar.update(tasks[stage], completed=done, total=total)
-        yield progress
+        yield progress, lambda text: bar.console.print(text, highlight=False)
 
 
 def _print_campaign(results, out: Path) -> None:
@@ -893,6 +932,65 @@ def runs(outdir: Annotated[Path, typer.Argument(help="A campaign's output folder
             t.add_row(r.stage, r.experiment, str(r.seed), r.status,
                       "" if r.wall_time_s is None else f"{r.wall_time_s:.1f}")
         console.print(t)
+
+
+# ---------------------------------------------------------------- the engine
+
+engine_app = typer.Typer(help="The built-in DEM engine's compiled step loops.",
+                         no_args_is_help=True)
+app.add_typer(engine_app, name="engine")
+
+
+@engine_app.command("warm-up")
+def engine_warm_up(
+    law: Annotated[list[str] | None, typer.Option(
+        "--law", help="Rolling law; repeat for more, 'all' for every law the engine runs "
+        "(default: standard).")] = None,
+    threads: Annotated[int | None, typer.Option(
+        help="Threads of the parallel loops, beside the serial ones (default: this "
+        "machine's count; 1: serial only, as a campaign's workers run).")] = None,
+    kind: Annotated[list[str] | None, typer.Option(
+        "--kind", help="Kind of run; repeat for more, 'all' for every kind (default: the "
+        "bench tests': sphere, clump, pile).")] = None,
+) -> None:
+    """Compile the engine's step loops ahead of runs, once per machine and demcal version
+    (numba caches them): before a campaign, in a container build, on a cluster node."""
+    import time
+
+    import numba
+    from rich.progress import Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
+
+    from demcal.contact.rolling import laws_for
+    from demcal.engine.jit import cache_folder
+    from demcal.engine.warm import BENCH_KINDS, KINDS, plan, warm
+
+    with _user_errors():
+        laws = list(laws_for("builtin")) if law and "all" in law else law or ["standard"]
+        kinds = list(KINDS) if kind and "all" in kind else kind or list(BENCH_KINDS)
+        most = numba.config.NUMBA_NUM_THREADS
+        if threads is not None:
+            _in_range("--threads", threads, 1, most)
+        entries = plan(laws, {1, threads or most}, kinds)
+        t = Table(title=f"engine step loops (demcal {__version__})")
+        for col in ("kind", "run", "rolling law", "threads", "compile s"):
+            t.add_column(col, justify="left" if col in ("kind", "run") else "right")
+        t0 = time.perf_counter()
+        done = []
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), TimeElapsedColumn(),
+                      console=Console(stderr=True), transient=True) as bar:
+            task = bar.add_task("", total=len(entries))
+            for k, (name, rolling, count) in enumerate(entries):
+                bar.update(task, description=f"{k + 1}/{len(entries)}: {name}, {rolling}, "
+                           f"{count} thread(s)")
+                done.append(warm(name, rolling, count))
+                w = done[-1]
+                t.add_row(w.kind, KINDS[w.kind][0], w.law, str(w.threads),
+                          f"{w.compile_s:.1f}")
+        console.print(t)
+        compiled = sum(w.compile_s for w in done)
+        console.print(f"{len(done)} loops ready in {time.perf_counter() - t0:.1f} s, "
+                      f"{compiled:.1f} s of it compiling (0: the cache held them); cache: "
+                      f"{cache_folder()}", highlight=False)
 
 
 def _open_store(outdir: Path):

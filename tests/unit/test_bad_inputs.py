@@ -487,6 +487,12 @@ CASES = [
       "folder does not exist"),
     C("measure-plot-folder", "measure {s}/bomb.png --plot {s}/folder", "--plot"),
     C("measure-plot-read-only", "measure {s}/bomb.png --plot {ro}/p.png", "cannot write"),
+    # ------------------------------------------------------------- engine warm-up
+    C("warm-up-law", "engine warm-up --law spring", "rolling_model = 'spring'"),
+    C("warm-up-kind", "engine warm-up --kind heap", "kind 'heap': allowed sphere"),
+    C("warm-up-threads-0", "engine warm-up --threads 0", "--threads 0"),
+    C("warm-up-threads-huge", "engine warm-up --threads 100000", "--threads 100000"),
+    C("warm-up-threads-text", "engine warm-up --threads many", "--threads"),
 ]
 
 
@@ -495,9 +501,10 @@ def _fill(arg: str, t: Path, s: Path) -> str:
 
 
 def test_the_corpus_covers_every_command_and_the_failure_classes():
-    commands = {c.args[0] if c.args[0] != "doe" else " ".join(c.args[:2]) for c in CASES}
+    commands = {" ".join(c.args[:2]) if c.args[0] in ("doe", "engine") else c.args[0]
+                for c in CASES}
     assert commands == {"properties", "experiment", "doe design", "doe analyze", "calibrate",
-                        "report", "export", "status", "runs", "measure"}
+                        "report", "export", "status", "runs", "measure", "engine warm-up"}
     assert len(CASES) >= 150 and len({c.id for c in CASES}) == len(CASES)
 
 

@@ -1,6 +1,7 @@
 """The command line: help, version, properties (table, JSON, files) and its error contract."""
 
 import json
+import re
 import shutil
 import subprocess
 import sys
@@ -296,3 +297,13 @@ def test_doe_analyze_blocks_and_lack_of_fit(tmp_path):
     result = runner.invoke(app, ["doe", "analyze", str(few), "--response", "y", "--model",
                                  "linear", "--lack-of-fit"])
     assert result.exit_code == 2 and "no design point is replicated" in result.output
+
+
+def test_engine_warm_up_lists_each_loop_and_the_cache():
+    result = runner.invoke(app, ["engine", "warm-up", "--threads", "1", "--kind", "sphere",
+                                 "--kind", "clump", "--law", "standard"])
+    assert result.exit_code == 0, result.output
+    out = " ".join(result.stdout.split())
+    assert "│ sphere │" in out and "│ clump │" in out and "│ pile │" not in out
+    assert re.search(r"2 loops ready in [\d.]+ s, [\d.]+ s of it compiling", out), out
+    assert "demcal-engine-" in out

@@ -6,7 +6,7 @@ import pytest
 
 from demcal.contact.hertz_mindlin import HertzMindlin, damping_beta
 from demcal.engine import layout
-from demcal.engine.layout import CellGrid, ChunkBuffers, Spheres, Tables
+from demcal.engine.layout import CellGrid, ChunkBuffers, Spheres, law_tables
 from demcal.engine.pairs import build_neighbours, contact_scratch, particle_forces
 from demcal.engine.simulation import (
     Simulation,
@@ -30,8 +30,8 @@ def _forces(sim, brute):
     flags = np.zeros(3, np.int64)
     spheres = Spheres(s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
                       s.material_type, s.body)
-    pair = Tables(t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
-                  t.rolling_model, t.rolling_damping)
+    pair = law_tables(t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
+                      t.rolling_model, t.rolling_damping)
     grid = sim._grid
     if brute:  # one cell holding everything: every pair is a candidate
         grid = CellGrid(1e3, np.zeros(1, np.int64), np.zeros(n, np.int64), np.zeros(7))

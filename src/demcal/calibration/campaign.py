@@ -98,6 +98,7 @@ class Campaign:
         self._planned: dict[str, set[str]] = {}
         self._material = self._material_record(self._properties)
         self._experiments = {}
+        self._warm_up()
         self._results = {
             "complete": False, "material": c.material, "wall_material": c.wall_material,
             "targets": targets, "stages": {}, "executor": self.executor.name,
@@ -161,6 +162,33 @@ class Campaign:
                 test = self._experiment(experiment)  # rolling laws), now
                 test.engine.check(test.model(params))
         return params, targets
+
+    def _warm_up(self) -> None:
+        """Compile the built-in engine's step loops the campaign's tests run, once, before
+        any run, spread over the workers (``Executor.warm``): each later run loads them from
+        numba's cache, and no run's wall time holds a compile. Workers run one thread each;
+        the serial executor, the machine's."""
+        import numba
+
+        from demcal.engine.warm import plan
+
+        names = [WALL_STAGES[s][0] for s in WALL_STAGES if s not in self.config.skip]
+        names += [] if "particle" in self.config.skip else ["repose"]
+        tests = [t for t in map(self._experiment, names) if t.config.engine == "builtin"]
+        if not tests:
+            return
+        serial = self.executor.name == "serial"
+        threads = {1, numba.config.NUMBA_NUM_THREADS if serial else 1}
+        entries = plan(sorted({t.config.rolling_model for t in tests}), threads,
+                       sorted({t.engine_loop for t in tests}))
+        t0, compiled = time.perf_counter(), 0.0
+        self.progress("engine loops", 0, len(entries))
+        for k, warmed in enumerate(self.executor.warm(entries)):
+            compiled += warmed.compile_s
+            self.progress("engine loops", k + 1, len(entries))
+        log.info("engine: %d step loops ready in %.1f s, %.1f s of compiling over the "
+                 "workers (0: numba's cache held them)", len(entries),
+                 time.perf_counter() - t0, compiled)
 
     def check(self) -> None:
         """Validate the whole campaign (``_prepare``) and the run store it would resume,

@@ -48,12 +48,19 @@ def run_task(task: Task) -> Outcome:
     try:
         experiment = EXPERIMENTS[task.experiment](task.config)
         result = experiment.run(ContactParameters(**task.params), task.seed)
-        return result.to_json(), time.perf_counter() - t0, None, result.arrays
+        return result.to_json(), result.wall_time_s, None, result.arrays  # compile excluded
     except DemcalError as err:
         return None, time.perf_counter() - t0, f"{type(err).__name__}: {err}", {}
     except Exception as err:  # a worker reports, the campaign decides
         last = traceback.format_exception(err)[-2].strip().splitlines()[0]
         return None, time.perf_counter() - t0, f"{type(err).__name__}: {err} ({last})", {}
+
+
+def warm_loop(entry: tuple[str, str, int]):
+    """``demcal.engine.warm.warm`` of one entry (kind, law, threads), in a worker."""
+    from demcal.engine.warm import warm
+
+    return warm(*entry)
 
 
 class Executor(ABC):
@@ -72,6 +79,12 @@ class Executor(ABC):
     def terminate(self) -> None:
         """Stop now: the runs in flight are dropped (an interrupted campaign)."""
         self.close()
+
+    def warm(self, entries: list[tuple[str, str, int]]) -> Iterator[Any]:
+        """Compile the engine's step loops ``entries`` (``demcal.engine.warm.plan``) where
+        the runs will run, yielding each as it is ready: here, in this process."""
+        for entry in entries:
+            yield warm_loop(entry)
 
 
 class SerialExecutor(Executor):
@@ -140,6 +153,11 @@ class ProcessExecutor(Executor):
         for f in as_completed(futures):
             yield futures[f], f.result()
 
+    def warm(self, entries):
+        """Spread over the workers (numba's cache on disk is theirs to share)."""
+        for f in as_completed([self._pool.submit(warm_loop, entry) for entry in entries]):
+            yield f.result()
+
     def close(self) -> None:
         self._pool.shutdown(cancel_futures=True)
 
@@ -186,6 +204,14 @@ class DaskExecutor(Executor):
         by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
         for f in dask_completed(futures):
             yield by_key[f.key], f.result()
+
+    def warm(self, entries):
+        """Spread over the workers: on a cluster, warm one node of each kind (or share
+        numba's cache among the nodes, ``NUMBA_CACHE_DIR``)."""
+        from dask.distributed import as_completed as dask_completed
+
+        for f in dask_completed(self._client.map(warm_loop, entries, pure=False)):
+            yield f.result()
 
     def close(self) -> None:
         self._client.close()

@@ -16,11 +16,14 @@ Observer, Contacts
     A callback every n steps; the contacts of the latest step.
 UnstableSimulationError, UnstableTimestepError
     A run that blew up; a time step above the Rayleigh time.
+warm_up
+    Compile the step loops of the kinds of run ahead of the runs (``demcal engine
+    warm-up``); a run compiles its own loop on first use otherwise.
 
 The kernels live in modules by role (``layout``: constants and array layouts; ``contact_law``;
 ``pairs``; ``wall_contacts``; ``integrate``; ``steps``: the compiled loop; ``jit``: the numba
-flags and the cache). Names are imported on first use, so that ``demcal.engine.layout`` can be
-read without compiling anything.
+flags, the cache and the compile clock; ``warm``: the kinds of run). Names are imported on
+first use, so that ``demcal.engine.layout`` can be read without compiling anything.
 """
 
 from demcal.lazy import lazy_exports
@@ -30,7 +33,7 @@ _EXPORTS = {
     "UnstableSimulationError": "simulation", "UnstableTimestepError": "simulation",
     "ParticleState": "state", "ClumpTemplate": "clumps",
     "insert_spheres": "insertion", "Box": "insertion", "CylinderRegion": "insertion",
-    "SizeDistribution": "insertion",
+    "SizeDistribution": "insertion", "warm_up": "warm",
 }
 
 __all__ = sorted(_EXPORTS)

@@ -8,14 +8,14 @@ from __future__ import annotations
 
 import math
 
-from demcal.engine.jit import njit
+from demcal.engine.jit import INNER, njit
 from demcal.engine.layout import ROLL_CDT, ROLL_STANDARD
 from demcal.engine.vec import sqrt
 
 SQRT_5_6 = math.sqrt(5.0 / 6.0)
 
 
-@njit(forceinline=True)
+@njit(forceinline=True, **INNER)
 def contact(delta, nx, ny, nz, vx, vy, vz, wix, wiy, wiz, wjx, wjy, wjz, r_ci, r_cj,
             r_eff, m_eff, i_roll, e_star, g_star, beta, mu_s, mu_r, rolling, eta_r, dt,
             x0, x1, x2, m0, m1, m2, fn_prev):

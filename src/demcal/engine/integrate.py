@@ -9,7 +9,7 @@ import math
 import numba
 import numpy as np
 
-from demcal.engine.jit import NOALIAS, njit
+from demcal.engine.jit import INNER, NOALIAS, njit
 from demcal.engine.layout import FORCE_CHUNKS, FREE, NOT_FINITE, REMOVED, TOO_FAST
 from demcal.engine.vec import cross, sqrt
 
@@ -116,7 +116,7 @@ def gather_clumps(C, body, pos, force, torque, gravity):
 
 # ---------------------------------------------------------------- the step loop
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, body, ref_pos,
           moved, gravity, bounds, max_speed, dt, kicked, lo, hi):
     """The first half of a step for spheres lo:hi; the (n, 3) arrays come flat (3 n). A free
@@ -170,7 +170,7 @@ def drift(pos, vel, omg, vel_est, omg_est, force, torque, mass, inv_inertia, bod
     return bad
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def kick(vel, omg, force, torque, pos, mass, inv_inertia, body, max_speed, dt, lo, hi):
     """The second half kick of free spheres lo:hi (the (n, 3) arrays flat); returns how many
     spheres not removed have a non-finite position or velocity or a speed above
@@ -227,7 +227,7 @@ def drift_chunk(D, dt, kicked, lo, hi):
                  dt, kicked, lo, hi)
 
 
-@njit(parallel=True)
+@njit(parallel=True, **INNER)
 def drift_parallel(D, dt, kicked):
     """``drift`` of all spheres in ``FORCE_CHUNKS`` chunks on parallel threads."""
     n = D.mass.shape[0]

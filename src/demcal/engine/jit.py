@@ -1,13 +1,17 @@
 """The numba flags in one place: cached, reproducible compilation, and the cache keyed to
 the engine's sources."""
 
+import functools
 import hashlib
 import os
 import re
+import tempfile
+import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numba
-from numba.core import caching, cpu, options
+from numba.core import caching, cpu, event, options
 from numba.core.compiler import Flags
 
 # The parallel layer: OpenMP starts a parallel loop in ~4 us on the project machine, numba's
@@ -43,6 +47,11 @@ NOALIAS = {"noalias": True} if hasattr(cpu.CPUTargetOptions, "noalias") else {}
 # refuses to compile an allocation in such a kernel (or a parallel loop: those allocate). A
 # numba without the option counts, with the same results.
 NO_REFCOUNT = {"_nrt": False} if hasattr(cpu.CPUTargetOptions, "_nrt") else {}
+
+# A kernel only other kernels call needs neither the wrapper that lets Python call it nor
+# the C one: numba builds both for every function it compiles, ~10 % of a cold compile.
+INNER = ({"no_cpython_wrapper": True, "no_cfunc_wrapper": True}
+         if hasattr(cpu.CPUTargetOptions, "no_cfunc_wrapper") else {})
 
 
 ENGINE_DIR = Path(__file__).resolve().parent
@@ -101,17 +110,26 @@ class EngineCacheLocator(caching._SourceFileBackedLocatorMixin, caching._CacheLo
     def from_function(cls, py_func, py_file):
         if Path(py_file).resolve().parent != ENGINE_DIR:
             return None
-        roots = ([numba.config.CACHE_DIR] if numba.config.CACHE_DIR else
-                 [str(ENGINE_DIR / "__pycache__"),
-                  caching.AppDirs(appname="demcal", appauthor=False).user_cache_dir])
-        for root in roots:
-            self = cls(py_func, py_file, root)
-            try:
-                self.ensure_cache_path()
-            except OSError:
-                continue
-            return self
-        return None
+        root = _cache_root()
+        return None if root is None else cls(py_func, py_file, str(root))
+
+
+@functools.cache
+def _cache_root() -> Path | None:
+    """The first of ``NUMBA_CACHE_DIR`` (if set), the engine's ``__pycache__`` and the
+    user's cache folder where the engine's cache folder can be made (None: nowhere)."""
+    roots = ([numba.config.CACHE_DIR] if numba.config.CACHE_DIR else
+             [str(ENGINE_DIR / "__pycache__"),
+              caching.AppDirs(appname="demcal", appauthor=False).user_cache_dir])
+    for root in roots:
+        folder = Path(root) / f"demcal-engine-{ENGINE_DIGEST}"
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=folder).close()  # writable, as numba checks it
+        except OSError:
+            continue
+        return Path(root)
+    return None
 
 
 _LOCATORS = getattr(caching, "CacheImpl", getattr(caching, "_CacheImpl", None))._locator_classes
@@ -125,3 +143,43 @@ def njit(*args, **kwargs):
     if args and callable(args[0]):
         return numba.njit(**flags)(args[0])
     return numba.njit(*args, **flags)
+
+
+def cache_folder() -> Path | None:
+    """Where the engine's compiled kernels are cached (``EngineCacheLocator``; None: no
+    folder is writable, and every process compiles them)."""
+    root = _cache_root()
+    return None if root is None else root / f"demcal-engine-{ENGINE_DIGEST}"
+
+
+class CompileClock(event.Listener):
+    """numba's compiling in this process: ``seconds`` so far (of the outermost
+    ``numba:compile`` events: a kernel's compile includes those of the kernels it calls),
+    ``kernels``, the specialisations compiled, and ``heralds``, called with True when a
+    compile begins and False when it ends (a kernel loaded from the cache is no compile)."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        self.kernels = 0
+        self.heralds: list[Callable[[bool], None]] = []
+        self._depth = 0
+        self._t0 = 0.0
+
+    def on_start(self, event):
+        if self._depth == 0:
+            self._t0 = time.perf_counter()
+            for herald in list(self.heralds):
+                herald(True)
+        self._depth += 1
+
+    def on_end(self, event):
+        self._depth -= 1
+        self.kernels += 1
+        if self._depth == 0:
+            self.seconds += time.perf_counter() - self._t0
+            for herald in list(self.heralds):
+                herald(False)
+
+
+COMPILE = CompileClock()
+event.register("numba:compile", COMPILE)

@@ -90,7 +90,8 @@ class Clumps(NamedTuple):
 
 class Tables(NamedTuple):
     """The pair tables, (n_types, n_types) so one compilation serves every parameter set,
-    the rolling law's id and the epsd dashpot ratio."""
+    the rolling law's id and the epsd dashpot ratio. A run's tables are of its law's class
+    (``law_tables``): the kernels compile that law's contact passes only."""
 
     e_star: np.ndarray
     g_star: np.ndarray
@@ -99,6 +100,28 @@ class Tables(NamedTuple):
     mu_r: np.ndarray
     rolling: int
     eta_r: float
+
+
+class StandardTables(Tables):
+    __slots__ = ()
+
+
+class CdtTables(Tables):
+    __slots__ = ()
+
+
+class EpsdTables(Tables):
+    __slots__ = ()
+
+
+LAW_TABLES = {ROLL_STANDARD: StandardTables, ROLL_CDT: CdtTables, ROLL_EPSD: EpsdTables}
+LAW_OF_TABLES = {cls: law for law, cls in LAW_TABLES.items()}
+
+
+def law_tables(e_star, g_star, beta, mu_s, mu_r, rolling, eta_r) -> Tables:
+    """``Tables`` of the class of the rolling law ``rolling`` (a ``ROLL_*`` id)."""
+    return LAW_TABLES[int(rolling)](e_star, g_star, beta, mu_s, mu_r, int(rolling),
+                                    float(eta_r))
 
 
 class CellGrid(NamedTuple):

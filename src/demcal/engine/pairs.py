@@ -15,14 +15,16 @@ from __future__ import annotations
 
 import numba
 import numpy as np
+from numba.extending import overload
 
 from demcal.engine.contact_law import contact
-from demcal.engine.jit import NO_REFCOUNT, NOALIAS, njit
+from demcal.engine.jit import INNER, NO_REFCOUNT, NOALIAS, njit
 from demcal.engine.layout import (
     ARM_I,
     DEEP_OVERLAP,
     FORCE_CHUNKS,
     HIST,
+    LAW_OF_TABLES,
     LIST_GAP,
     LIST_ROOM,
     OK,
@@ -40,7 +42,7 @@ from demcal.engine.layout import (
 from demcal.engine.vec import cross, flat_tables, sqrt, xyz
 
 
-@njit
+@njit(**INNER)
 def build_cells(pos, body, cell_size, cell_start, cell_next, frame):
     """Linked cell list over the particles' current bounding box: cells of ``cell_size``
     (enlarged when the box would need more cells than ``cell_start`` holds: correct, only
@@ -106,7 +108,7 @@ def build_neighbours(pos, rad, body, skin, grid, P, Q):
     return Q
 
 
-@njit
+@njit(**INNER)
 def _fill_neighbours(pos, rad, body, skin, grid, P, Q):
     """Write the pairs of ``build_neighbours`` into ``Q`` as far as it has room; returns how
     many there are. (Growing the arrays inside the loop would make numba count references
@@ -194,7 +196,7 @@ def _in_reach(pos, vel, rad, i, j, dt):
     return (gap < 0.0) | (gap * gap < rsum * rsum * dist2)
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def pair_reach(pos, vel, rad, nbr, owner, reach, dt, lo, hi):
     """``reach[q]``: whether the pair in slot q (lo <= q < hi) of the pair book is in reach
     this step. Vectorised (q unsigned: numba then adds no test for negative indices, which
@@ -256,7 +258,7 @@ def _pair_history(P, X, lo, hi, law, fresh):
                 now[k, a] = source[k, q]
 
 
-@njit
+@njit(**INNER)
 def keep_pair_history(P, X):
     """Write the histories of the pairs listed at the last step (``X``'s last list) into the
     pair book's slots: before a rebuild carries them, and for observers."""
@@ -268,7 +270,7 @@ def keep_pair_history(P, X):
                 hist[k, q] = last[k, where[q]]
 
 
-@njit(forceinline=True)
+@njit(forceinline=True, **INNER)
 def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
     """The contact of each pair in reach listed at k (lo <= k < hi) by ``_pair_hits``
     (spheres ``ei[k]``, ``ej[k]``, its last history in ``out`` rows 0:9): its new history
@@ -340,26 +342,43 @@ def _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, law):
 # One compiled contact pass per rolling law, the law a constant in it: with all three laws
 # in one loop (selected per contact), LLVM's cost model finds vectorising not worth it.
 # Their arguments never share memory (``noalias``: the rows are disjoint views).
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def _pair_contacts_standard(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
     _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, ROLL_STANDARD)
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def _pair_contacts_cdt(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
     _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, ROLL_CDT)
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def _pair_contacts_epsd(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
     _pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi, ROLL_EPSD)
+
+
+def _law_pair_contacts(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
+    """``_pair_contacts`` with the law of the tables' class (``layout.law_tables``): typed,
+    it calls that law's pass, and the other laws' are not compiled."""
+    raise NotImplementedError("compiled code only")
+
+
+# the call without reference counting, as the chunk kernels that make it (``pair_chunk``)
+@overload(_law_pair_contacts, jit_options=NO_REFCOUNT)
+def _law_pair_contacts_typed(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
+    law_pass = {ROLL_STANDARD: _pair_contacts_standard, ROLL_CDT: _pair_contacts_cdt,
+                ROLL_EPSD: _pair_contacts_epsd}[LAW_OF_TABLES[T.instance_class]]
+
+    def impl(S, T, ei, ej, was, out, dt, max_overlap, lo, hi):
+        law_pass(S, T, ei, ej, was, out, dt, max_overlap, lo, hi)
+    return impl
 
 
 @njit(inline="always")
 def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap, fresh):
     """The contacts of chunk c of the spheres: the slots in reach (``pair_reach``), listed
     (``_pair_hits``) with their history (``_pair_history``; ``fresh``: from the book), and
-    their contacts (``_pair_contacts`` with the pair table's law) in the contact scratch
+    their contacts (``_pair_contacts`` with the pair tables' law) in the contact scratch
     ``X = (reach, was, ends, now, last, res)``; returns the end of the list. ``ends`` and
     the lists go as their rows: LLVM must otherwise check at run time that the rows of one
     array do not overlap, and gives up (too many checks)."""
@@ -374,14 +393,7 @@ def pair_contacts(c, chunks, S, T, P, X, dt, max_overlap, fresh):
     _pair_history(P, X, head, end, T.rolling, fresh)
     o = (now[0], now[1], now[2], now[3], now[4], now[5], now[6], now[7], now[8], res[0],
          res[1], res[2], res[3], res[4], res[5], res[6], res[7], res[8], res[9])
-    ei, ej = ends[0], ends[1]
-    rolling = T.rolling
-    if rolling == ROLL_STANDARD:
-        _pair_contacts_standard(S, T, ei, ej, was, o, dt, max_overlap, head, end)
-    elif rolling == ROLL_CDT:
-        _pair_contacts_cdt(S, T, ei, ej, was, o, dt, max_overlap, head, end)
-    else:
-        _pair_contacts_epsd(S, T, ei, ej, was, o, dt, max_overlap, head, end)
+    _law_pair_contacts(S, T, ends[0], ends[1], was, o, dt, max_overlap, head, end)
     return end
 
 
@@ -432,7 +444,7 @@ def add_contacts(c, chunks, P, X, end, flags, fo, to, top):
     top[c] = high  # once: the chunks' entries share a cache line
 
 
-@njit(**NO_REFCOUNT)
+@njit(**NO_REFCOUNT, **INNER)
 def pair_chunk(c, S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
     """Chunk c of ``particle_forces``: its contacts found and added up. Compiled once for
     the serial and the parallel kernel, and without numba's reference counting (see
@@ -464,7 +476,7 @@ def particle_forces(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh)
     sum_chunks(force, torque, B, 0, force.shape[0])
 
 
-@njit(parallel=True)
+@njit(parallel=True, **INNER)
 def pair_chunks_parallel(S, T, P, X, dt, force, torque, max_overlap, flags, B, fresh):
     """The chunks of ``particle_forces`` on parallel threads; ``finish_forces_parallel``
     adds up their buffers."""

@@ -18,11 +18,11 @@ from demcal.engine.layout import (
     PairBook,
     PairLists,
     Spheres,
-    Tables,
     WallChunks,
     WallElements,
     WallLists,
     WallWork,
+    law_tables,
 )
 from demcal.engine.pairs import contact_scratch
 from demcal.engine.state import ParticleState
@@ -134,8 +134,8 @@ class Simulation:
         self.model = model
         self.tables = model.tables()
         t = self.tables
-        self._tables = Tables(t.e_star, t.g_star, t.beta, t.static_friction, t.rolling_friction,
-                              t.rolling_model, t.rolling_damping)
+        self._tables = law_tables(t.e_star, t.g_star, t.beta, t.static_friction,
+                                  t.rolling_friction, t.rolling_model, t.rolling_damping)
         self.state = state
         self.walls = list(walls)
         self._gravity_fn = gravity if callable(gravity) else None
@@ -211,6 +211,9 @@ class Simulation:
                                    np.zeros((kind.size, 3)), self._cat(types, 0, np.int64),
                                    self._group)
         self._set_wall_velocities(0.0)
+        # None: planes only, no triangles; the step loop is compiled without the others' code
+        self._shapes = None if np.all(kind == layout.PLANE) else True
+        self._meshes = True if np.any(kind == layout.TRIANGLE) else None
         n, g = self.state.n, len(self.walls)
         r_max = float(self.state.radius.max()) if n else 1.0
         # the wall list is grown at the first build
@@ -362,19 +365,30 @@ class Simulation:
                        self.step, self.dt, self._halted)
 
     def _advance(self, steps: int) -> None:
-        numba.set_num_threads(self.threads)
+        """``run_steps`` with None for what this run does not use (clumps, two bodies,
+        threads, walls other than planes, meshes): its compiled loop has none of their
+        code."""
         s, c = self.state, self.state.clumps
         spheres = Spheres(s.position, s.velocity, s.angular_velocity, s.radius, s.mass,
                           s.material_type, s.body)
         clumps = Clumps(c.position, c.velocity, c.angular_momentum, c.orientation, c.mass,
-                        c.inertia, self._clump_force, self._clump_torque, s.offset)
-        done, self._pairs, self._wall_books = run_steps(
+                        c.inertia, self._clump_force, self._clump_torque,
+                        s.offset) if c.n else None
+        # bodies: each free sphere and each clump; with one, no two spheres can touch
+        bodies = int(np.count_nonzero(s.body == layout.FREE)) + c.n
+        pairs = self._pairs if bodies > 1 else None
+        threads = None
+        if pairs is not None and self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES:
+            numba.set_num_threads(self.threads)
+            threads = self.threads
+        done, pairs, self._wall_books = run_steps(
             steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps,
             self._tables,
-            self._walls, self._wall_work, self._wall_books, self._grid, self._pairs,
+            self._walls, self._wall_work, self._wall_books, self._grid, pairs,
             self._force, self._torque, self._est, self._bounds, self.max_speed,
-            self.max_overlap, self._flags,
-            self.threads if s.n >= PARALLEL_MIN_SPHERES else 1)
+            self.max_overlap, self._flags, threads, self._shapes, self._meshes)
+        if pairs is not None:
+            self._pairs = pairs
         self.step += done
         if self._flags[0] != layout.OK:
             self._raise_flag()

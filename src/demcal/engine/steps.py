@@ -16,7 +16,7 @@ from demcal.engine.integrate import (
     kick,
     place_members,
 )
-from demcal.engine.jit import NO_REFCOUNT, njit
+from demcal.engine.jit import INNER, NO_REFCOUNT, njit
 from demcal.engine.layout import (
     FORCE_CHUNKS,
     LIST_ROOM,
@@ -51,9 +51,9 @@ from demcal.engine.wall_contacts import (
 )
 
 
-@njit(parallel=True)
+@njit(parallel=True, **INNER)
 def finish_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh,
-                           B, walls, D, then):
+                           B, walls, D, then, shapes, meshes):
     """In one parallel region, per chunk of spheres: the pair chunks' buffers ``B`` added
     (the end of ``particle_forces``), then, if ``walls``, the chunk's wall forces
     (``wall_forces``); a sphere's forces are written by its chunk only, in the serial
@@ -63,22 +63,22 @@ def finish_forces_parallel(S, T, W, V, dt, WB, WX, force, torque, max_overlap, f
     bad = 0
     for c in numba.prange(FORCE_CHUNKS):
         bad += finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B,
-                            walls, D, then)
+                            walls, D, then, shapes, meshes)
     if walls:
         merge_wall_chunks(WB, flags)
     return bad
 
 
-@njit(**NO_REFCOUNT)
+@njit(**NO_REFCOUNT, **INNER)
 def finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, B, walls, D,
-                 then):
+                 then, shapes, meshes):
     """Chunk c of ``finish_forces_parallel`` (without reference counting, as
     ``pair_chunk``); returns ``drift``'s count."""
     n = force.shape[0]
     a, b = c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS
     sum_chunks(force, torque, B, a, b)
     if walls:
-        wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
+        wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, shapes, meshes)
     if then and (not walls or WB.errors[c, 0] == OK):
         return drift_chunk(D, dt, True, a, b)
     return 0
@@ -97,10 +97,10 @@ def _next_wall_lists(WX):
     return WallList(WX.ends, WX.last, WX.rows)
 
 
-@njit(**NO_REFCOUNT)
+@njit(**NO_REFCOUNT, **INNER)
 def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt,
                 force, torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift, skin,
-                impulse):
+                impulse, shapes, meshes):
     """Member t of a team of ``size`` threads (``team_steps``): steps k, k + 1, ... in one
     parallel region, a run of neighbouring chunks of ``pair_chunk`` and ``finish_chunk``
     (with the next step's drift) its share, a barrier after each of the two: neighbouring,
@@ -133,7 +133,7 @@ def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B,
         bad = 0
         for c in range(mine_lo, mine_hi):
             bad += finish_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap,
-                                new and walls_fresh, B, walls, D, then)
+                                new and walls_fresh, B, walls, D, then, shapes, meshes)
             for i in range(c * n // FORCE_CHUNKS, (c + 1) * n // FORCE_CHUNKS):
                 moved2 = max(moved2, moved[i])
         part[8 * t] = moved2
@@ -169,22 +169,22 @@ def team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B,
         R[0], R[1], R[2], R[3] = k, drifted, swaps, wall_swaps
 
 
-@njit(parallel=True)
+@njit(parallel=True, **INNER)
 def team_steps(size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt, force,
                torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift, skin,
-               impulse):
+               impulse, shapes, meshes):
     """Steps from k on in one parallel region of ``size`` threads (``team_member``); ``sync``
     and ``R[0]`` zero and -1 on entry: ``R[0]`` is still -1 if the members did not all join
     (nothing was done)."""
     for t in numba.prange(size):
         team_member(t, size, sync, R, part, k, n_steps, S, T, W, V, P, X, WB, WX, B, D, dt,
                     force, torque, max_overlap, flags, fresh, walls_fresh, has_walls, shift,
-                    skin, impulse)
+                    skin, impulse, shapes, meshes)
 
 
 @njit
 def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, grid, pairs,
-              force, torque, est, bounds, max_speed, max_overlap, flags, threads):
+              force, torque, est, bounds, max_speed, max_overlap, flags, threads, shapes, meshes):
     """Advance ``n_steps`` velocity-Verlet steps; returns how many steps were made, the
     pair books, chunk buffers and contact scratch ``(P, Q, B, X)`` and the wall books and
     list ``(V, V2, WX)``, the current book first in each (a rebuild writes the spare and
@@ -206,10 +206,21 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     and wall lists are rebuilt; the force on each wall group at the last step (``load``)
     and its sum times dt (``impulse``).
     A free sphere whose centre leaves ``bounds`` (2, 3) is removed (``body`` = REMOVED).
-    ``threads``: 1, the serial kernels; more (numba's count, set by the caller), the
-    parallel ones: spheres alone with still walls run as a team of that many threads in one
-    parallel region from one list rebuild to the next (``team_steps``), otherwise in two
-    parallel regions per step; the same bits either way.
+
+    What a run does not use is not compiled: numba prunes a branch on an argument that is
+    None before it types the branch, so each combination of these is its own compiled (and
+    cached) loop with only its code:
+
+    - ``C``: the clumps, or None;
+    - ``pairs``: None when no two spheres can touch (one body), then returned as is;
+    - ``threads``: None, the serial kernels; a count (numba's, set by the caller), the
+      parallel ones (with ``pairs``): spheres alone with still walls run as a team of that
+      many threads in one parallel region from one list rebuild to the next
+      (``team_steps``), otherwise in two parallel regions per step; the same bits either
+      way;
+    - ``shapes``: None when every wall element is a plane, ``meshes`` when none is a
+      triangle (``wall_chunk``), else True.
+
     Stops early with ``flags`` set on a non-finite value, a speed above ``max_speed`` or an
     overlap above ``max_overlap`` times the particle radius (on parallel threads the
     spheres of other chunks may then have begun the next step, as a failed kick leaves the
@@ -219,13 +230,13 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     WB, ref_pos, shift, skin, impulse = WL
     load = WB.load
     max_candidates = WB.scratch.shape[1]
-    P, Q, B, X = pairs
+    if pairs is not None:
+        P, Q, B, X = pairs
     V, V2, WX = walls
     vel_est, omg_est = est
     S_est = Spheres(pos, vel_est, omg_est, rad, mass, mtype, body)
     n = pos.shape[0]
     n_walls = W.kind.shape[0]
-    has_clumps = C.pos.shape[0] > 0
     qtmp = np.zeros(4)
     half = 0.5 * dt
     # flat views of the (n, 3) arrays, for drift and kick
@@ -238,24 +249,28 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
     drifted = False  # this step's drift already done in the last step's finishing region
     fresh = True  # the pairs' histories are in the book (see ``keep_pair_history``)
     walls_fresh = True  # and the wall contacts' (``keep_wall_history``)
-    # a team of threads in one region over the steps between rebuilds (``team_steps``):
-    # spheres only, walls still; called off for good if its members did not all join
-    team = min(threads, FORCE_CHUNKS)
-    still = True
-    for w in range(n_walls):
-        for k in range(3):
-            still = still and W.wvel[w, k] == 0.0
-    parallel = threads > 1
-    use_team = parallel and not has_clumps and still
-    sync = np.zeros(SYNC_SIZE, np.int64)
-    R = np.zeros(4, np.int64)
-    part = np.zeros(8 * FORCE_CHUNKS)
+    if threads is not None:
+        # a team of threads in one region over the steps between rebuilds (``team_steps``):
+        # spheres only, walls still; called off for good if its members did not all join
+        team = min(threads, FORCE_CHUNKS)
+        use_team = True
+        if C is not None:
+            use_team = False
+        for w in range(n_walls):
+            for k in range(3):
+                use_team = use_team and W.wvel[w, k] == 0.0
+        sync = np.zeros(SYNC_SIZE, np.int64)
+        R = np.zeros(4, np.int64)
+        part = np.zeros(8 * FORCE_CHUNKS)
     done = n_steps
     s = 0
     while s < n_steps:
         kicked = s > 0  # the last step's second half kick comes in this pass
         if not drifted:  # else ``bad`` is that drift's count
-            bad = drift_parallel(D, dt, kicked) if parallel else drift_chunk(D, dt, kicked, 0, n)
+            if threads is not None:
+                bad = drift_parallel(D, dt, kicked)
+            else:
+                bad = drift_chunk(D, dt, kicked, 0, n)
         drifted = False
         if bad > 0:  # the last step failed
             bad_sphere(vel, pos, body, max_speed, flags)
@@ -265,7 +280,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
         moved2 = 0.0
         for i in range(n):
             moved2 = max(moved2, moved[i])
-        if has_clumps:
+        if C is not None:
             drift_clumps(C, dt, half, qtmp)
             place_members(C, body, pos, vel_est, omg_est, half, True)
             for i in range(n):
@@ -276,65 +291,72 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
         if n_walls > 0:
             move_walls(W, dt, shift)
         if _lists_stale(moved2, shift, skin):
-            if not fresh:
-                keep_pair_history(P, X)
-            fresh = True
-            P, Q = build_neighbours(pos, rad, body, skin, grid, P, Q), P
-            slots = P.start[n]
-            if X.reach.shape[0] < slots:  # more slots in use: the scratch grows, with room
-                X = contact_scratch(n, slots + slots // 4 + 64)
+            if pairs is not None:
+                if not fresh:
+                    keep_pair_history(P, X)
+                fresh = True
+                P, Q = build_neighbours(pos, rad, body, skin, grid, P, Q), P
+                slots = P.start[n]
+                if X.reach.shape[0] < slots:  # more slots in use: the scratch grows, with room
+                    X = contact_scratch(n, slots + slots // 4 + 64)
             if not walls_fresh:
                 keep_wall_history(V, WX)
             walls_fresh = True
             book = build_wall_book(pos, rad, body, W, skin, max_candidates, V, V2, ref_pos,
-                                   shift, flags)
+                                   shift, flags, shapes, meshes)
             if flags[0] == OK:
                 V, V2 = book, V
             used = V.start[near_count(V.near)]
             if WX.ends.shape[1] - LIST_ROOM < used:
                 WX = wall_list(used + used // 4 + 64)
-        if use_team and flags[0] == OK:
-            sync[:] = 0
-            R[0] = -1
-            team_steps(team, sync, R, part, s, n_steps, S_est, T, W, V, P, X, WB, WX, B, D,
-                       dt, force, torque, max_overlap, flags, fresh, walls_fresh, n_walls > 0,
-                       shift, skin, impulse)
-            if R[0] >= 0:
-                X = _next_lists(X) if R[2] % 2 == 1 else X
-                WX = _next_wall_lists(WX) if R[3] % 2 == 1 else WX
-                fresh = False
-                walls_fresh = walls_fresh and R[3] == 0
-                if flags[0] != OK:
-                    flags[2] = step0 + R[0]
-                    done = R[0]
-                    break
-                s = R[0]
-                drifted = R[1] == 1  # then ``bad`` is its count, as below
-                bad = 0
-                for u in range(team):
-                    bad += np.int64(part[8 * u + 1])
-                continue
-            use_team = False  # the members ran one after another: not again
+        if threads is not None:
+            if use_team and flags[0] == OK:
+                sync[:] = 0
+                R[0] = -1
+                team_steps(team, sync, R, part, s, n_steps, S_est, T, W, V, P, X, WB, WX, B,
+                           D, dt, force, torque, max_overlap, flags, fresh, walls_fresh,
+                           n_walls > 0, shift, skin, impulse, shapes, meshes)
+                if R[0] >= 0:
+                    X = _next_lists(X) if R[2] % 2 == 1 else X
+                    WX = _next_wall_lists(WX) if R[3] % 2 == 1 else WX
+                    fresh = False
+                    walls_fresh = walls_fresh and R[3] == 0
+                    if flags[0] != OK:
+                        flags[2] = step0 + R[0]
+                        done = R[0]
+                        break
+                    s = R[0]
+                    drifted = R[1] == 1  # then ``bad`` is its count, as below
+                    bad = 0
+                    for u in range(team):
+                        bad += np.int64(part[8 * u + 1])
+                    continue
+                use_team = False  # the members ran one after another: not again
         walls = False
         if flags[0] == OK:
-            if parallel:  # the pair chunks, then their sums with the wall forces
+            if threads is not None:  # the pair chunks, then their sums with the wall forces
                 pair_chunks_parallel(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
                                      fresh)
                 walls = n_walls > 0 and flags[0] == OK
                 # without clumps (whose members' forces are gathered first), the spheres go on
                 # to the next step's drift in the same region
-                then = not has_clumps and s + 1 < n_steps and flags[0] == OK
+                then = s + 1 < n_steps and flags[0] == OK
+                if C is not None:
+                    then = False
                 bad = finish_forces_parallel(S_est, T, W, V, dt, WB, WX, force, torque,
-                                             max_overlap, flags, walls_fresh, B, walls, D, then)
+                                             max_overlap, flags, walls_fresh, B, walls, D, then,
+                                             shapes, meshes)
                 drifted = then
             else:
-                particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
-                                fresh)
+                if pairs is not None:
+                    particle_forces(S_est, T, P, X, dt, force, torque, max_overlap, flags, B,
+                                    fresh)
                 walls = n_walls > 0 and flags[0] == OK
                 if walls:
                     wall_forces(S_est, T, W, V, dt, WB, WX, force, torque, max_overlap, flags,
-                                walls_fresh)
-            X = _next_lists(X)
+                                walls_fresh, shapes, meshes)
+            if pairs is not None:
+                X = _next_lists(X)
             fresh = False
         if walls:
             WX = _next_wall_lists(WX)
@@ -342,7 +364,7 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             for g in range(load.shape[0]):
                 for k in range(3):
                     impulse[g, k] += dt * load[g, k]
-        if has_clumps:
+        if C is not None:
             gather_clumps(C, body, pos, force, torque, gravity)
             cpos, cvel, cmom, _cquat, cmass, _cinertia, cforce, ctorque, _offset = C
             for c in range(cpos.shape[0]):
@@ -361,11 +383,13 @@ def run_steps(n_steps, step0, dt, gravity, S, inv_inertia, C, T, W, WL, walls, g
             bad_sphere(vel, pos, body, max_speed, flags)
             flags[2] = step0 + n_steps - 1
             done = n_steps - 1
-    if not fresh:
-        keep_pair_history(P, X)
     if not walls_fresh:
         keep_wall_history(V, WX)
-    return done, PairLists(P, Q, B, X), WallLists(V, V2, WX)
+    if pairs is not None:
+        if not fresh:
+            keep_pair_history(P, X)
+        return done, PairLists(P, Q, B, X), WallLists(V, V2, WX)
+    return done, pairs, WallLists(V, V2, WX)
 
 
 @njit(inline="always")

@@ -10,14 +10,16 @@ in the list step to step and is written into the book at a rebuild
 from __future__ import annotations
 
 import numpy as np
+from numba.extending import overload
 
 from demcal.engine.contact_law import contact
-from demcal.engine.jit import NO_REFCOUNT, NOALIAS, njit
+from demcal.engine.jit import INNER, NO_REFCOUNT, NOALIAS, njit
 from demcal.engine.layout import (
     CYLINDER,
     DEEP_OVERLAP,
     FORCE_CHUNKS,
     HIST,
+    LAW_OF_TABLES,
     LIST_ROOM,
     OK,
     PLANE,
@@ -59,6 +61,14 @@ def closest_point(kind, g, w, px, py, pz):
     For a PLANE the "closest point" is the foot of the perpendicular; the caller measures
     the signed height so that a half-space pushes particles out from behind as well.
     """
+    if kind == TRIANGLE:
+        return _closest_on_triangle(g, w, px, py, pz)
+    return _closest_on_solid(kind, g, w, px, py, pz)
+
+
+@njit(inline="always")
+def _closest_on_solid(kind, g, w, px, py, pz):
+    """``closest_point`` of a plane, plate or cylinder."""
     if kind == PLANE:
         h = _height(g, w, 3, px, py, pz)
         return px - h * g[w, 3], py - h * g[w, 4], pz - h * g[w, 5], True
@@ -71,20 +81,18 @@ def closest_point(kind, g, w, px, py, pz):
         face = uc == u and vc == v
         return (g[w, 0] + uc * g[w, 6] + vc * vx, g[w, 1] + uc * g[w, 7] + vc * vy,
                 g[w, 2] + uc * g[w, 8] + vc * vz, face)
-    if kind == CYLINDER:
-        rx, ry, rz = px - g[w, 0], py - g[w, 1], pz - g[w, 2]
-        t = rx * g[w, 3] + ry * g[w, 4] + rz * g[w, 5]
-        qx, qy, qz = rx - t * g[w, 3], ry - t * g[w, 4], rz - t * g[w, 5]
+    rx, ry, rz = px - g[w, 0], py - g[w, 1], pz - g[w, 2]  # a cylinder
+    t = rx * g[w, 3] + ry * g[w, 4] + rz * g[w, 5]
+    qx, qy, qz = rx - t * g[w, 3], ry - t * g[w, 4], rz - t * g[w, 5]
+    q = sqrt(qx * qx + qy * qy + qz * qz)
+    if q == 0.0:  # on the axis: every direction is as close; take one normal to it
+        ax = 1.0 if abs(g[w, 3]) < 0.9 else 0.0
+        qx, qy, qz = cross(g[w, 3], g[w, 4], g[w, 5], ax, 1.0 - ax, 0.0)
         q = sqrt(qx * qx + qy * qy + qz * qz)
-        if q == 0.0:  # on the axis: every direction is as close; take one normal to it
-            ax = 1.0 if abs(g[w, 3]) < 0.9 else 0.0
-            qx, qy, qz = cross(g[w, 3], g[w, 4], g[w, 5], ax, 1.0 - ax, 0.0)
-            q = sqrt(qx * qx + qy * qy + qz * qz)
-        tc = min(max(t, 0.0), g[w, 7])
-        s = g[w, 6] / q
-        return (g[w, 0] + tc * g[w, 3] + s * qx, g[w, 1] + tc * g[w, 4] + s * qy,
-                g[w, 2] + tc * g[w, 5] + s * qz, tc == t)
-    return _closest_on_triangle(g, w, px, py, pz)
+    tc = min(max(t, 0.0), g[w, 7])
+    s = g[w, 6] / q
+    return (g[w, 0] + tc * g[w, 3] + s * qx, g[w, 1] + tc * g[w, 4] + s * qy,
+            g[w, 2] + tc * g[w, 5] + s * qz, tc == t)
 
 
 @njit(inline="always")
@@ -131,6 +139,18 @@ def _closest_on_triangle(g, w, px, py, pz):
 def _wall_gap(kind, g, w, px, py, pz):
     """(distance or signed height from p to the element, closest point, on a face)."""
     cx, cy, cz, face = closest_point(kind, g, w, px, py, pz)
+    return _gap(kind, g, w, px, py, pz, cx, cy, cz, face)
+
+
+@njit(inline="always")
+def _solid_gap(kind, g, w, px, py, pz):
+    """``_wall_gap`` of a plane, plate or cylinder (no triangle's code)."""
+    cx, cy, cz, face = _closest_on_solid(kind, g, w, px, py, pz)
+    return _gap(kind, g, w, px, py, pz, cx, cy, cz, face)
+
+
+@njit(inline="always")
+def _gap(kind, g, w, px, py, pz, cx, cy, cz, face):
     if kind == PLANE:
         h = _height(g, w, 3, px, py, pz)
     else:
@@ -147,9 +167,9 @@ def wall_book(n, slots):
                     np.zeros(slots, np.bool_), np.zeros(slots, np.int64))
 
 
-@njit
+@njit(**INNER)
 def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, wall_shift,
-                    flags):
+                    flags, shapes, meshes):
     """The wall book: per sphere, the wall elements within its radius plus ``skin``, in
     element order, a Verlet list valid while particles and walls together move less than
     ``skin / 2``. ``new = (near, where, start, elem, hist, touch, place)``: the spheres
@@ -162,14 +182,18 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
     the positions of this build in ``ref_pos`` (for the neighbour list too).
 
     Each element's bounding box is found first, so the spheres outside it (most, for a
-    mesh) skip the closest-point search."""
+    mesh) skip the closest-point search. ``shapes``, ``meshes``: see ``wall_chunk``."""
     kind, geom = W.kind, W.geom  # read once: each use of W.kind in a loop costs reference counts
     box = np.empty((kind.shape[0], 6))
     for w in range(kind.shape[0]):
-        box[w, 0], box[w, 1], box[w, 2], box[w, 3], box[w, 4], box[w, 5] = _bounding_box(
-            kind[w], geom, w)
+        if shapes is None:
+            box[w, 0] = box[w, 1] = box[w, 2] = -np.inf
+            box[w, 3] = box[w, 4] = box[w, 5] = np.inf
+        else:
+            box[w, 0], box[w, 1], box[w, 2], box[w, 3], box[w, 4], box[w, 5] = _bounding_box(
+                kind[w], geom, w)
     k = _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, new, ref_pos,
-                        flags)
+                        flags, shapes, meshes)
     if flags[0] != OK:
         return new
     if k > new.elem.shape[0]:  # full: a larger book, filled again
@@ -177,7 +201,7 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
         new = WallBook(new.near, new.where, new.start, np.empty(size, np.int64),
                        np.empty((HIST, size)), np.empty(size, np.bool_), np.zeros(size, np.int64))
         _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, new, ref_pos,
-                        flags)
+                        flags, shapes, meshes)
     near, start, elem, hist, touch = new.near, new.start, new.elem, new.hist, new.touch
     m = near_count(near)
     o_where, o_start, o_elem, o_hist, o_touch = (old.where, old.start, old.elem, old.hist,
@@ -199,7 +223,7 @@ def build_wall_book(pos, rad, body, W, skin, max_candidates, old, new, ref_pos, 
     return new
 
 
-@njit
+@njit(**INNER)
 def keep_wall_history(V, WX):
     """Write the histories of the wall contacts listed at the last step (the wall list's
     last rows) into the wall book's slots: before a rebuild carries them, and for
@@ -215,9 +239,9 @@ def keep_wall_history(V, WX):
                 hist[6 + d, q] = last[W_FORCE + d, p]
 
 
-@njit
+@njit(**INNER)
 def _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, book, ref_pos,
-                    flags):
+                    flags, shapes, meshes):
     """Write the spheres near walls and their candidate elements of ``build_wall_book`` into
     ``book`` as far as it has room (``box``: the elements' bounding boxes); returns how many
     pairs there are.
@@ -244,7 +268,13 @@ def _fill_wall_book(pos, rad, body, kind, geom, box, skin, max_candidates, book,
             ez = max(box[w, 2] - pz, pz - box[w, 5], 0.0)
             if ex * ex + ey * ey + ez * ez > (far + 1e-9 * far) ** 2:  # a margin: the exact
                 continue  # test decides the cases near it
-            if _wall_gap(kind[w], geom, w, px, py, pz)[0] < far:
+            if shapes is None:
+                gap = _height(geom, w, 3, px, py, pz)
+            elif meshes is None:
+                gap = _solid_gap(kind[w], geom, w, px, py, pz)[0]
+            else:
+                gap = _wall_gap(kind[w], geom, w, px, py, pz)[0]
+            if gap < far:
                 if k < room:
                     elem[k] = w
                 k += 1
@@ -289,12 +319,16 @@ def wall_list(slots):
     return WallList(np.zeros((3, m), np.int64), np.zeros((W_ROWS, m)), np.zeros((W_ROWS, m)))
 
 
-@njit(**NO_REFCOUNT)
-def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
+@njit(**NO_REFCOUNT, **INNER)
+def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, shapes, meshes):
     """The spheres near walls of chunk c of the spheres: their wall contacts listed
-    (``_wall_hits``), computed (``_wall_contacts`` with the pair table's law) and added up
+    (``_wall_hits``), computed (``_wall_contacts`` with the pair tables' law) and added up
     (``_wall_sums``), in the wall list ``WX`` from the chunk's first slot (plus ``LIST_GAP``
-    per chunk) on. Compiled once, without reference counting, as ``pair_chunk``."""
+    per chunk) on. Compiled once, without reference counting, as ``pair_chunk``.
+    ``shapes`` None: every wall element is a plane, and the search of plates, cylinders and
+    triangles is not compiled (numba prunes a branch on an argument that is None before it
+    types it); ``meshes`` None: no element is a triangle, and the search of triangles, their
+    edges and vertices is not compiled. Else True."""
     scratch, parts, errors = WB.scratch, WB.parts, WB.errors
     ends, rows, last = WX
     near, start = V.near, V.start
@@ -304,21 +338,17 @@ def wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh):
     b = _near_from(near, m, (c + 1) * n // FORCE_CHUNKS)
     lo = list_head(start[a], c)
     hi = _wall_hits(S, W, V, dt, a, b, lo, scratch[c], ends, rows, last, fresh, max_overlap,
-                    errors[c])
+                    errors[c], shapes, meshes)
     r = (rows[0], rows[1], rows[2], rows[3], rows[4], rows[5], rows[6], rows[7], rows[8],
          rows[9], rows[10], rows[11], rows[12], rows[13], rows[14], rows[15], rows[16])
-    rolling = T.rolling
-    if rolling == ROLL_STANDARD:
-        _wall_contacts_standard(S, T, W, ends[0], ends[2], r, dt, lo, hi)
-    elif rolling == ROLL_CDT:
-        _wall_contacts_cdt(S, T, W, ends[0], ends[2], r, dt, lo, hi)
-    else:
-        _wall_contacts_epsd(S, T, W, ends[0], ends[2], r, dt, lo, hi)
+    _law_wall_contacts(S, T, W, ends[0], ends[2], r, dt, lo, hi)
     _wall_sums(W, ends, rows, lo, hi, force, torque, parts[c])
 
 
-@njit(**NOALIAS)  # compiled on its own: inlined, it would be compiled again in two kernels
-def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_overlap, error):
+# compiled on its own: inlined, it would be compiled again in two kernels
+@njit(**NOALIAS, **INNER)
+def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_overlap, error,
+               shapes, meshes):
     """List the wall contacts of the near spheres a:b (the wall book ``V``) from place
     ``head`` on: per sphere, the elements in reach this step (as the pair passes decide it),
     each once (see ``_shadowed``), with the geometry and history ``_wall_contacts`` needs
@@ -330,6 +360,7 @@ def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_ov
     contacts there (they are the same contact seen from the neighbouring triangle), and
     coincident edge contacts count once. A sphere's contacts are listed as found; only a
     sphere with an edge or vertex contact has them sifted again (``_sift_wall_hits``).
+    ``shapes``, ``meshes``: see ``wall_chunk``.
     """
     pos, vel, rad = S.pos, S.vel, S.rad
     kind, geom, wvel, _wtype, _group = W
@@ -350,14 +381,15 @@ def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_ov
             touch[q] = False
             w = np.uint64(elem[q])
             far = rad[i] + 0.5 * _speed_bound(vel, wvel, i, w) * dt
-            if kind[w] == PLANE:  # the common case, on its own: 40 % less time for a box
+            if shapes is None or kind[w] == PLANE:  # the common case, on its own: 40 % less
+                # time for a box
                 h = _height(geom, w, 3, pos[i, 0], pos[i, 1], pos[i, 2])
                 if h >= far:
                     continue
                 nx, ny, nz = -geom[w, 3], -geom[w, 4], -geom[w, 5]
                 cx, cy, cz = pos[i, 0] + h * nx, pos[i, 1] + h * ny, pos[i, 2] + h * nz
                 face = True
-            elif kind[w] == TRIANGLE and _on_face(geom, w, pos, i):
+            elif meshes is not None and kind[w] == TRIANGLE and _on_face(geom, w, pos, i):
                 # over the face: its plane is the closest point's (no search, no division)
                 d = _height(geom, w, 9, pos[i, 0], pos[i, 1], pos[i, 2])
                 h = abs(d)
@@ -368,9 +400,14 @@ def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_ov
                 cx, cy, cz = pos[i, 0] + h * nx, pos[i, 1] + h * ny, pos[i, 2] + h * nz
                 face = True
             else:
-                if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
-                    continue
-                h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1], pos[i, 2])
+                if meshes is None:
+                    h, cx, cy, cz, face = _solid_gap(kind[w], geom, w, pos[i, 0], pos[i, 1],
+                                                     pos[i, 2])
+                else:
+                    if kind[w] == TRIANGLE and _beyond_plane(geom, w, pos, i, far):
+                        continue
+                    h, cx, cy, cz, face = _wall_gap(kind[w], geom, w, pos[i, 0], pos[i, 1],
+                                                    pos[i, 2])
                 if h >= far:
                     continue
                 nx, ny, nz = _wall_normal(kind, geom, w, pos, i, cx, cy, cz, h)
@@ -406,7 +443,7 @@ def _wall_hits(S, W, V, dt, a, b, head, scratch, ends, rows, last, fresh, max_ov
                                   + last[W_FORCE + 2, p] * nz)
             touch[q], place[q] = True, k
             k += one
-        if edges:
+        if meshes is not None and edges:  # only a mesh is a wall of several elements
             k = _sift_wall_hits(W, V, scratch, m, first, ends, rows, rad[i] * max_overlap,
                                 error)
             if error[0] != OK:
@@ -441,7 +478,7 @@ def _sift_wall_hits(W, V, scratch, m, first, ends, rows, deepest, error):
     return k
 
 
-@njit(forceinline=True)
+@njit(forceinline=True, **INNER)
 def _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, law):
     """The contact of each wall contact listed at k (lo <= k < hi) by ``_wall_hits``
     (sphere ``ei[k]``, element ``ew[k]``): its new history, force and torque on the sphere,
@@ -478,19 +515,34 @@ def _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, law):
         r[W_TORQUE + 2][a] = r_ci * c2 + f[5]
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def _wall_contacts_standard(S, T, W, ei, ew, r, dt, lo, hi):
     _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, ROLL_STANDARD)
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def _wall_contacts_cdt(S, T, W, ei, ew, r, dt, lo, hi):
     _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, ROLL_CDT)
 
 
-@njit(**NOALIAS)
+@njit(**NOALIAS, **INNER)
 def _wall_contacts_epsd(S, T, W, ei, ew, r, dt, lo, hi):
     _wall_contacts(S, T, W, ei, ew, r, dt, lo, hi, ROLL_EPSD)
+
+
+def _law_wall_contacts(S, T, W, ei, ew, r, dt, lo, hi):
+    """``_wall_contacts`` with the law of the tables' class, as ``_law_pair_contacts``."""
+    raise NotImplementedError("compiled code only")
+
+
+@overload(_law_wall_contacts, jit_options=NO_REFCOUNT)
+def _law_wall_contacts_typed(S, T, W, ei, ew, r, dt, lo, hi):
+    law_pass = {ROLL_STANDARD: _wall_contacts_standard, ROLL_CDT: _wall_contacts_cdt,
+                ROLL_EPSD: _wall_contacts_epsd}[LAW_OF_TABLES[T.instance_class]]
+
+    def impl(S, T, W, ei, ew, r, dt, lo, hi):
+        law_pass(S, T, W, ei, ew, r, dt, lo, hi)
+    return impl
 
 
 @njit(inline="always")
@@ -511,17 +563,17 @@ def _wall_sums(W, ends, rows, lo, hi, force, torque, wall_load):
             wall_load[gr, d] -= rows[W_FORCE + d, a]
 
 
-@njit(**NO_REFCOUNT)
-def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh):
+@njit(**NO_REFCOUNT, **INNER)
+def wall_forces(S, T, W, V, dt, WB, WX, force, torque, max_overlap, flags, fresh, shapes, meshes):
     """Add the forces of the wall elements on the spheres near them (``wall_chunk``; the
     wall book ``V``, see ``build_wall_book``), in ``FORCE_CHUNKS`` fixed chunks, those of
     the spheres (run in parallel by ``finish_forces_parallel``), each with its part
     ``WB = (scratch, parts, errors, load)``: their loads are summed into ``load`` (the
     force on each wall) in chunk order, and the first chunk's error is raised. ``WX``: the
     wall list (``wall_list``; ``fresh``: the last histories are in the book, not in its
-    last rows). The same bits on any thread count."""
+    last rows; ``shapes``, ``meshes``: see ``wall_chunk``). The same bits on any thread count."""
     for c in range(FORCE_CHUNKS):
-        wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh)
+        wall_chunk(c, S, T, W, V, dt, WB, WX, force, torque, max_overlap, fresh, shapes, meshes)
     merge_wall_chunks(WB, flags)
 
 

@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.contact.rolling import ROLLING_LAWS, laws_for
+from demcal.engine.jit import COMPILE
 from demcal.engine.simulation import time_step
 from demcal.engine.state import ParticleState
 from demcal.engine.triggers import Outcome
@@ -156,7 +157,9 @@ def machine_memory() -> int:
 @dataclass(frozen=True)
 class Result:
     """One run: the measured ``values`` (SI, plus the usual units in the key's suffix, e.g.
-    ``rebound_height_mm``), its size and cost, and what produced it."""
+    ``rebound_height_mm``), its size and cost, and what produced it. ``wall_time_s`` is the
+    run's without compiling the engine's kernels, ``compile_time_s`` (a first run on a cold
+    cache)."""
 
     experiment: str
     values: dict[str, Any]
@@ -169,6 +172,7 @@ class Result:
     config: dict[str, Any]
     digest: str
     engine_version: str = demcal.__version__
+    compile_time_s: float = 0.0
     arrays: dict[str, np.ndarray] = field(default_factory=dict, repr=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -177,7 +181,8 @@ class Result:
                 "simulated_time_s": self.simulated_time_s, "steps": self.steps,
                 "wall_time_s": self.wall_time_s, "seed": self.seed,
                 "params": self.params.model_dump(), "config": self.config,
-                "digest": self.digest, "engine_version": self.engine_version}
+                "digest": self.digest, "engine_version": self.engine_version,
+                "compile_time_s": self.compile_time_s}
 
 
 class Experiment(ABC):
@@ -191,6 +196,7 @@ class Experiment(ABC):
     Config: ClassVar[type[ExperimentConfig]]
     ignored: ClassVar[tuple[str, ...]] = ()  # friction parameters the paper zeroes here
     protocol: ClassVar[int] = 1  # raised when a test's procedure changes (a new digest)
+    engine_loop: ClassVar[str]  # its kind of run, as ``demcal.engine.warm.KINDS`` names it
 
     def __init__(self, config: ExperimentConfig | dict[str, Any] | None = None, **overrides):
         if isinstance(config, ExperimentConfig):
@@ -285,11 +291,14 @@ class Experiment(ABC):
         if observers and not self.engine.observers:
             raise ConfigError(f"{self.name}: observers (snapshots, VTK) watch the built-in "
                               f"engine; with engine = {self.config.engine!r} use its dumps")
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), COMPILE.seconds
         values, n, out, arrays = self._run(params, int(seed), list(observers))
-        return Result(self.name, values, n, out.time, out.step, time.perf_counter() - t0,
-                      int(seed), params, self.config.model_dump(), self.digest(params, seed),
-                      engine_version=self.engine_version(), arrays=arrays)
+        compiled = COMPILE.seconds - c0
+        return Result(self.name, values, n, out.time, out.step,
+                      time.perf_counter() - t0 - compiled, int(seed), params,
+                      self.config.model_dump(), self.digest(params, seed),
+                      engine_version=self.engine_version(), compile_time_s=compiled,
+                      arrays=arrays)
 
     def replicates(self, params: ContactParameters | None = None, count: int = 3,
                    seed: int = 0) -> list[Result]:

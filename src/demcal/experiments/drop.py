@@ -45,6 +45,7 @@ class DropConfig(ExperimentConfig):
 
 class DropTest(Experiment):
     name = "drop"
+    engine_loop = "sphere"
     Config = DropConfig
     ignored = ("wall_static_friction", "wall_rolling_friction", "static_friction",
                "rolling_friction")

@@ -159,6 +159,7 @@ class TiltedGravity:
 
 class InclineSlideTest(_TiltTest):
     name = "slide"
+    engine_loop = "clump"
     Config = SlideConfig
     # the paper zeroes rolling friction here; kept, EDEM's standard rolling torque on the
     # members of the sliding plate delays the slide (0.38 deg at A3 = 0.0361, validation.md)
@@ -184,6 +185,7 @@ class InclineSlideTest(_TiltTest):
 
 class InclineRollTest(_TiltTest):
     name = "roll"
+    engine_loop = "sphere"
     Config = RollConfig
     ignored = ("static_friction", "rolling_friction")
     relative = False

@@ -80,6 +80,7 @@ class ReposeConfig(ExperimentConfig):
 
 class CylinderLiftReposeTest(Experiment):
     name = "repose"
+    engine_loop = "pile"
     Config = ReposeConfig
     protocol = 2  # 2: settled by the energy that moves the pile (spin about z left out)
 
