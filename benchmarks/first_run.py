@@ -60,7 +60,7 @@ def main() -> None:
     rows = []
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
-    seconds, _ = timed([str(venv / "bin" / "pip"), "install", "-q", str(ROOT)], env, work)
+    timed([str(venv / "bin" / "pip"), "install", "-q", str(ROOT)], env, work)
     rows.append(("pip install (fresh venv)", time.perf_counter() - t0, None, None))
     demcal = str(venv / "bin" / "demcal")
     for label, cmd, bound in (

@@ -357,11 +357,12 @@ def _compile_notice(say, status=None):
     ``status(text)`` (a spinner's line) told when a compile begins and ends."""
     from demcal.engine.jit import COMPILE
 
-    said = []
+    said = False
 
     def herald(starting: bool) -> None:
+        nonlocal said
         if starting and not said:
-            said.append(True)
+            said = True
             say(COMPILING)
         if status is not None:
             status(f"compiling the engine ({COMPILE.seconds:.0f} s so far)" if starting

@@ -177,6 +177,13 @@ class Simulation:
         self._skin = float(skin)
         self._setup_walls(max_wall_candidates)
         self._setup_grid()
+        # the step loop's variant, once (a sphere removed later does not change it, so a run
+        # compiles one loop): pairs if there are two bodies (each free sphere and each
+        # clump), threads if the pairs are many
+        bodies = int(np.count_nonzero(state.body == layout.FREE)) + c.n
+        self._with_pairs = bodies > 1
+        self._loop_threads = (self.threads if self._with_pairs and self.threads > 1
+                              and n >= PARALLEL_MIN_SPHERES else None)
 
     # ------------------------------------------------------------------ set-up
 
@@ -374,13 +381,10 @@ class Simulation:
         clumps = Clumps(c.position, c.velocity, c.angular_momentum, c.orientation, c.mass,
                         c.inertia, self._clump_force, self._clump_torque,
                         s.offset) if c.n else None
-        # bodies: each free sphere and each clump; with one, no two spheres can touch
-        bodies = int(np.count_nonzero(s.body == layout.FREE)) + c.n
-        pairs = self._pairs if bodies > 1 else None
-        threads = None
-        if pairs is not None and self.threads > 1 and s.n >= PARALLEL_MIN_SPHERES:
-            numba.set_num_threads(self.threads)
-            threads = self.threads
+        pairs = self._pairs if self._with_pairs else None
+        threads = self._loop_threads
+        if threads is not None:
+            numba.set_num_threads(threads)
         done, pairs, self._wall_books = run_steps(
             steps, self.step, self.dt, self.gravity, spheres, 1.0 / s.inertia, clumps,
             self._tables,
