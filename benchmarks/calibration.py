@@ -1,16 +1,17 @@
 """Does the calibrated set land on its target? Each campaign's set verified on fresh piles.
 
-For each campaign seed: the campaign (default or ``--quick``) on the replicated method, then
-its calibrated set verified on fresh piles (seeds no campaign used) in batches until the
-95 % interval of their mean is within ±``--ci`` degrees (or ``--max-piles``); then the
-paper's single-run method on the same campaign seed and preset (its wall stages reused from
-the first method's store: the same runs), its set verified on ``--paper-piles`` fresh
-piles. Prints one markdown table; every pile is kept in
-OUT/verification.json, rewritten after each batch, and each campaign in its own folder
-(a rerun reuses the stored runs).
+For each campaign seed and each of ``--methods`` (default: replicated, bayes, paper): the
+campaign (default or ``--quick``), then its calibrated set verified on fresh piles (seeds no
+campaign used) in batches until the 95 % interval of their mean is within ±``--ci``
+degrees (or ``--max-piles``); the paper's single-run method on ``--paper-piles`` fresh
+piles. The methods after the first reuse its wall stages from its store (the same runs).
+Prints one markdown table with each method's particle-stage simulations and wall time;
+every pile is kept in OUT/verification.json, rewritten after each batch, and each campaign
+in its own folder (a rerun reuses the stored runs).
 
 Usage: ``python benchmarks/calibration.py [--quick] [--seeds 0 1] [--ci 0.6]
-[--max-piles 160] [--paper-piles 24] [--workers 2] [--out bench-calibration]``
+[--max-piles 160] [--paper-piles 24] [--workers 2] [--methods replicated bayes paper]
+[--out bench-calibration]``
 """
 
 from __future__ import annotations
@@ -75,6 +76,18 @@ def fresh_piles(results: dict, config: CampaignConfig, seed: int, half_width: fl
             "covers": bool(abs(a.mean() - TARGET) <= h)}
 
 
+def _particle_minutes(out: Path) -> float:
+    """The particle stage's wall time: from its first run's start to its last run's end,
+    as the run store records them (``updated`` is when a run was stored)."""
+    import sqlite3
+
+    with sqlite3.connect(out / "runs.sqlite") as db:
+        first, last = db.execute("SELECT MIN(updated - wall_time_s), MAX(updated) FROM runs "
+                                 "WHERE stage LIKE 'particle%' AND status = 'succeeded'"
+                                 ).fetchone()
+    return 0.0 if first is None else (last - first) / 60
+
+
 def _half(angles) -> float:
     a = np.asarray(angles)
     return float(stats.t.ppf(0.975, a.size - 1) * a.std(ddof=1) / math.sqrt(a.size))
@@ -88,7 +101,7 @@ def main() -> None:
     ap.add_argument("--max-piles", type=int, default=160)
     ap.add_argument("--paper-piles", type=int, default=24)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--methods", nargs="+", default=["replicated", "paper"])
+    ap.add_argument("--methods", nargs="+", default=["replicated", "bayes", "paper"])
     ap.add_argument("--out", type=Path, default=Path("bench-calibration"))
     a = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -110,14 +123,16 @@ def main() -> None:
                 shutil.copy(first, out / "runs.sqlite")
             results, wall = campaign(config, out, a.workers)
             particle = results["stages"]["particle"]
-            fresh = fresh_piles(results, config, seed, a.ci if method == "replicated" else 0.0,
-                                a.max_piles if method == "replicated" else a.paper_piles,
+            single = method == "paper"
+            fresh = fresh_piles(results, config, seed, 0.0 if single else a.ci,
+                                a.paper_piles if single else a.max_piles,
                                 10 * a.workers, a.workers, log, out.name)
             v = results["verification"]
-            ref = particle.get("refinement", {})
+            stop = (particle.get("bayes") or particle.get("refinement") or {}).get("stopped",
+                                                                                 "-")
             u = particle["uncertainty"]
-            rows.append([out.name, f"{wall / 60:.1f}", particle["simulations"],
-                         ref.get("stopped", "-"),
+            rows.append([out.name, f"{wall / 60:.1f}", f"{_particle_minutes(out):.1f}",
+                         particle["simulations"], stop,
                          f"{u['predicted_deg']:.2f} ± {u['ci95_deg'][1] - u['predicted_deg']:.2f}",
                          " / ".join(f"{results['particle_particle'][k]:.4g}" for k in
                                     ("restitution", "static_friction", "rolling_friction")),
@@ -126,10 +141,10 @@ def main() -> None:
                          f"{fresh['mean'] - TARGET:+.2f}", "yes" if fresh["covers"] else "no"])
             print("|", " | ".join(map(str, rows[-1])), "|", flush=True)
     print()
-    print("| campaign | wall min | particle sims | refinement stop | model at set ° | "
+    print("| campaign | wall min | particle stage min | particle sims | stop | model at set ° | "
           "B1 / B2 / B3 | campaign verification ° | fresh piles: mean ± 95 % ° | "
           "mean - 22.5 ° | 22.5 in interval |")
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         print("|", " | ".join(map(str, r)), "|")
 

@@ -570,6 +570,8 @@ def calibrate(
                                       "tables/, campaign.log.")] = Path("calibration"),
     quick: Annotated[bool, typer.Option(help="Fewer, coarser runs: a first look in "
                                         "minutes.")] = False,
+    method: Annotated[str | None, typer.Option(help="The particle stage: replicated, paper or "
+                                               "bayes (default: the config's).")] = None,
     executor: Annotated[str | None, typer.Option(help="serial, processes or dask "
                                                  "(default: the config's).")] = None,
     workers: Annotated[int | None, typer.Option(help="Worker processes.")] = None,
@@ -609,6 +611,8 @@ def calibrate(
         if dask_timeout_s is not None:
             _in_range("--dask-timeout-s", dask_timeout_s, 0.1, 3600, "s")
         cfg = load_campaign(config)
+        if method is not None:
+            cfg = _with_method(cfg, method)
         if engine is not None or mpi_ranks is not None:
             cfg = _with_engine(cfg, engine, mpi_ranks)
         if quick:
@@ -685,6 +689,24 @@ def _interruptible(out: Path):
             signal.signal(sig, handler)
 
 
+def _with_method(cfg, method: str):
+    """The campaign with another particle-stage method (validated again)."""
+    from pydantic import ValidationError
+
+    from demcal.calibration.config import CampaignConfig
+    from demcal.errors import config_error_from_validation
+
+    methods = ("replicated", "paper", "bayes")
+    if method not in methods:
+        raise ConfigError(f"--method {method!r}: allowed {', '.join(methods)}")
+    raw = cfg.model_dump(exclude_unset=True)
+    raw["particle"] = {**raw.get("particle", {}), "method": method}
+    try:
+        return CampaignConfig.model_validate(raw)
+    except ValidationError as err:
+        raise config_error_from_validation(err, "--method") from None
+
+
 def _with_engine(cfg, engine: str | None, mpi_ranks: int | None):
     """The campaign on another engine (validated again: LIGGGHTS' limits)."""
     from pydantic import ValidationError
@@ -736,11 +758,26 @@ def _print_campaign(results, out: Path) -> None:
     particle = results.stages.particle
     ref = particle.refinement if particle else None
     u = particle.uncertainty if particle else None
+    bayes = particle.bayes if particle else None
     if u:
         b3 = u.rolling_friction_interval
-        console.print(f"model at the set: {u.predicted_deg:.2f} deg, 95 % interval "
-                      f"{u.ci95_deg[0]:.2f}-{u.ci95_deg[1]:.2f}; B3 consistent with the "
-                      f"target: {b3[0]:.4g}-{b3[1]:.4g} (B1, B2 held)")
+        held = "posterior 95 %, B1 and B2 varying" if bayes else "B1, B2 held"
+        console.print(f"{'surrogate' if bayes else 'model'} at the set: {u.predicted_deg:.2f} "
+                      f"deg, 95 % interval {u.ci95_deg[0]:.2f}-{u.ci95_deg[1]:.2f}; B3 "
+                      f"consistent with the target: {b3[0]:.4g}-{b3[1]:.4g} ({held})")
+    if results.posterior:
+        post = results.posterior
+        console.print("posterior mean ± std (95 % interval): " + "; ".join(
+            f"{label} {post.mean[k]:.4g} ± {post.std[k]:.2g} ({post.ci95[k][0]:.4g}-"
+            f"{post.ci95[k][1]:.4g})" for k, label in (("restitution", "B1"),
+                                                      ("static_friction", "B2"),
+                                                      ("rolling_friction", "B3"))))
+    if bayes and not bayes.met:
+        console.print(f"[yellow]the particle budget ({bayes.budget} simulations) was spent "
+                      "before the interval reached its tolerance (" + ", ".join(
+                          f"{r.name} ±{(r.ci95[1] - r.ci95[0]) / 2:.2f}, asked "
+                          f"±{r.tolerance:g}" for r in bayes.responses)
+                      + "): raise \\[particle] budget to narrow it")
     if ref and not ref.met:
         console.print(f"[yellow]the particle budget ({ref.budget} simulations) was spent "
                       f"before the interval reached ±{ref.tolerance_deg:g} deg (it is "

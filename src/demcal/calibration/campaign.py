@@ -30,7 +30,7 @@ import numpy as np
 import tomli_w
 
 import demcal
-from demcal.calibration.config import CampaignConfig
+from demcal.calibration.config import ANGLES, CampaignConfig
 from demcal.calibration.executors import Executor, Task
 from demcal.calibration.results import CampaignResult
 from demcal.calibration.store import RunStore
@@ -69,6 +69,7 @@ WALL_STAGES = {
     "wall_rolling_friction": ("roll", "wall_rolling_friction", "roll_angle_deg"),
 }
 PARTICLE = ("restitution", "static_friction", "rolling_friction")
+FLANK = ("repose_angle_deg", "repose_angle_image_deg", "pile_height_mm")  # none when flat
 
 
 @dataclass
@@ -312,8 +313,11 @@ class Campaign:
                        "verification_error_percent": error}
 
     def _particle_stage(self, target: Target, params: ContactParameters):
-        """The climb, the CCD, (replicated) the refinement, and the verification."""
+        """The climb, the CCD, (replicated) the refinement, and the verification; or
+        (bayes) the sequential design, its posterior and the verification."""
         p = self.config.particle
+        if p.method == "bayes":
+            return self._bayes_stage(target, params)
         names = list(PARTICLE)
         paper = p.method == "paper"
         self._seeds_used: set[int] = set()
@@ -369,7 +373,7 @@ class Campaign:
             response = np.array([np.nan if r["collapsed"] else r["angle_deg"] for r in piles])
             used = len(self._design_runs) + p.verification_piles
             refinement = self._refine(factors, coded, response, target, params, bounds,
-                                      budget=p.budget - used, piles=piles)
+                                      budget=p.simulation_budget - used, piles=piles)
             surface = refinement.surface
             solutions = [refinement.solution]
         self._table("particle_anova.csv", ["source", "sum_sq", "df", "mean_sq", "F", "p"],
@@ -410,7 +414,7 @@ class Campaign:
             report["refinement"] = {
                 "stopped": refinement.stopped, "met": refinement.met,
                 "tolerance_deg": refinement.tolerance, "half_width_deg": refinement.half_width,
-                "budget": p.budget, "added": len(refinement.added),
+                "budget": p.simulation_budget, "added": len(refinement.added),
                 "steps": [{"runs": st.runs, "solution_coded": st.solution.tolist(),
                            "predicted_deg": st.predicted, "half_width_deg": st.half_width,
                            "df": st.df}
@@ -418,7 +422,8 @@ class Campaign:
             if not refinement.met:
                 log.warning("particle: the simulation budget (%d) is spent before the 95 %% "
                             "interval of the predicted mean reached +-%.2f deg: it is +-%.2f "
-                            "deg", p.budget, refinement.tolerance, refinement.half_width)
+                            "deg", p.simulation_budget, refinement.tolerance,
+                            refinement.half_width)
         return params, report, verification
 
     def _piles(self, stage: str, points, params, replicates: int,
@@ -479,31 +484,176 @@ class Campaign:
                     f"not the target {target.value} deg, inside the design; widen the ranges")
             return refine(tuple(factors), coded, response, target.value, simulate,
                           bounds=bounds, budget=max(budget, 0), tolerance=p.tolerance_deg,
-                          batch=p.batch, seed=self.config.seed)
+                          batch=p.refinement_batch, seed=self.config.seed)
         except ConfigError as err:  # e.g. too few standing piles left for the quadratic
             raise CampaignError(f"particle: {err}; {len([r for r in piles if r['collapsed']])}"
                                 " collapsed pile(s) were left out: narrow the particle ranges"
                                 " away from the low-friction end") from None
 
-    def _verify(self, params: ContactParameters, target: Target, predicted: float
-                ) -> dict[str, Any]:
+    def _verify(self, params: ContactParameters, target: Target, predicted: float,
+                others: dict[str, Target] | None = None) -> dict[str, Any]:
         """Fresh piles at the calibrated set, on seeds no design point used, as a
-        measurement: the mean with its standard error and 95 % interval."""
+        measurement: the mean with its standard error and 95 % interval (and of each of
+        ``others``, the bayes method's further responses, by name)."""
         n = self.config.particle.verification_piles
         check = [self._task("particle_verification", "repose", params, ("verify", r))
                  for r in range(n)]
         reused = [t.seed for t in check if t.seed in self._seeds_used]
         if reused:  # 64-bit seeds from distinct entropy: never expected
             raise CampaignError(f"particle_verification: seed {reused[0]} was a design seed")
-        verified = [r[self._angle_key] for r in self._simulate("particle_verification", check)]
+        results = self._simulate("particle_verification", check)
+        verified = [r[self._angle_key] for r in results]
         rel = [100 * abs(a - target.value) / target.value for a in verified]
         self._table("particle_verification.csv", ["replicate", "repose_angle_deg",
                                                   "relative_error_percent"],
                     [[i + 1, a, e] for i, (a, e) in enumerate(zip(verified, rel, strict=True))])
-        return {"target_deg": target.value, **verification_summary(verified, target.value),
-                "mean_relative_error_percent": float(np.mean(rel)),
-                "predicted_deg": predicted, "seeds": [t.seed for t in check],
-                "digests": [t.digest for t in check]}
+        out = {"target_deg": target.value, **verification_summary(verified, target.value),
+               "mean_relative_error_percent": float(np.mean(rel)),
+               "predicted_deg": predicted, "seeds": [t.seed for t in check],
+               "digests": [t.digest for t in check]}
+        if others:
+            out["responses"] = {name: {"target": t.value, **verification_summary(
+                [_response(r, name, "particle_verification") for r in results], t.value)}
+                for name, t in others.items()}
+        return out
+
+    def _bayes_stage(self, target: Target, params: ContactParameters):
+        """The bayes method (``demcal.bayes``): a Sobol start over the particle ranges,
+        batches of one fresh seed a pile where the surrogate best resolves the parameters
+        that reproduce the targets, the chosen point verified, and the posterior."""
+        from demcal.bayes import Response, calibrate
+
+        p = self.config.particle
+        names = list(PARTICLE)
+        factors = [Factor(n, *getattr(p, n)) for n in names]
+        responses = [Response(r.name, r.bench_target() or target, p.tolerance(r))
+                     for r in p.calibrated_responses()]
+        self._seeds_used, self._design_runs = set(), set()
+        batch = p.batch or self.executor.slots
+        budget = p.simulation_budget - p.verification_piles
+        runs: list[dict[str, Any]] = []
+        stage = "particle_bayes"
+
+        def simulate(points: np.ndarray) -> np.ndarray:
+            actual = np.column_stack([f.decode(points[:, j]) for j, f in enumerate(factors)])
+            actual = np.vectorize(lambda v: float(f"{v:.9g}"))(actual)
+            first = len(runs)
+            tasks = [self._task(stage, "repose", params.model_copy(
+                update=dict(zip(names, map(float, row), strict=True))), ("run", first + i))
+                for i, row in enumerate(actual)]
+            results = self._simulate(stage, tasks, shown=(first, budget))
+            out, standing = [], []
+            for i, (task, result, row) in enumerate(zip(tasks, results, actual, strict=True)):
+                self._seeds_used.add(task.seed)
+                self._design_runs.add(task.digest)
+                values = {r.name: _response(result, r.name, stage) for r in responses}
+                collapsed = _collapsed(result)
+                # a flat pile has no flank to measure, nor a height; its fill still has a
+                # bulk density
+                out.append([np.nan if collapsed and r.name in FLANK else values[r.name]
+                            for r in responses])
+                standing.append(not collapsed)
+                pile = _Pile(stage, dict(zip(names, map(float, row), strict=True)), first + i,
+                             task.seed, task.digest, result[self._angle_key], collapsed)
+                runs.append(dict(pile.record(leave_out=True), responses=values))
+            return np.array(out), np.array(standing)
+
+        def step_done(step) -> None:
+            log.info("%s: %d usable runs; chosen %s; %s", stage, step.runs,
+                     ", ".join(f"{n} {f.decode(v):.4g}" for n, f, v in
+                               zip(names, factors, step.chosen, strict=True)),
+                     ", ".join(f"{r.name} {m:.3f} +- {h:.3f}" for r, m, h in
+                               zip(responses, step.predicted, step.half_width, strict=True)))
+            self._stage_done("particle", {"method": "bayes", "runs": list(runs)}, params)
+
+        try:
+            res = calibrate(responses, len(names), simulate, initial=p.initial, batch=batch,
+                            budget=budget, seed=self.config.seed, on_step=step_done)
+        except ConfigError as err:  # e.g. too few standing piles for the surrogate
+            raise CampaignError(f"particle: {err}") from None
+        found = {n: float(f"{f.decode(v):.9g}") for n, f, v in
+                 zip(names, factors, res.chosen, strict=True)}
+        params = params.model_copy(update=found)
+        a = [r.name for r in responses].index(self._angle_key)
+        verification = self._verify(params, responses[a].target, float(res.predicted[a]),
+                                    {r.name: r.target for r in responses if r.name !=
+                                     self._angle_key})
+        posterior = self._posterior(res.posterior, factors)
+        self._results["posterior"] = posterior
+        j = names.index("rolling_friction")
+        ci = res.posterior.ci95[j]
+        t = responses[a].target
+        uncertainty = {
+            "predicted_deg": float(res.predicted[a]),
+            "standard_error_deg": float(res.predicted_std[a]),
+            "ci95_deg": [float(res.predicted[a] - res.half_width[a]),
+                         float(res.predicted[a] + res.half_width[a])],
+            "target": {"value_deg": t.value, "standard_error_deg": t.standard_error,
+                       "df": t.df if math.isfinite(t.df) else None,
+                       "ci95_deg": list(t.interval())},
+            "rolling_friction_interval": [float(factors[j].decode(v)) for v in ci],
+            "rolling_friction_interval_open": [bool(ci[0] <= -0.98), bool(ci[1] >= 0.98)],
+            "rule": "the posterior's central 95 % interval of rolling friction, restitution "
+                    "and static friction varying with it; an open end lies within 1 % of "
+                    "the range's bound"}
+        if not res.met:
+            log.warning("particle: the simulation budget (%d) is spent before the 95 %% "
+                        "interval of the predicted mean reached the tolerance: %s",
+                        p.simulation_budget, ", ".join(
+                            f"{r.name} +-{h:.3g} (asked +-{r.tolerance:g})"
+                            for r, h in zip(responses, res.half_width, strict=True)))
+        report = {
+            "method": "bayes", "runs": runs,
+            "excluded": [r for r in runs if "reason" in r],
+            "optimum": found,
+            "solution_rule": "the point nearest the centre of the ranges (coded units) "
+                             "where the surrogate's mean of every response meets its target, "
+                             "as the paper chose on its quadratic",
+            "uncertainty": uncertainty,
+            "simulations": len(self._design_runs) + len(verification["digests"]),
+            "bayes": {
+                "initial": p.initial, "batch": batch, "budget": p.simulation_budget,
+                "stopped": res.stopped, "met": res.met, "reached": res.reached,
+                "factors": {f.name: [f.low, f.high] for f in factors},
+                "chosen_coded": res.chosen.tolist(),
+                "criterion": "targeted integrated variance (Picheny et al. 2010): the "
+                             "surrogate's variance of the mean over the ranges, weighted by "
+                             "the density of matching the targets, and at the chosen point",
+                "responses": [
+                    {"name": r.name, "target": r.target.value,
+                     "target_standard_error": r.target.standard_error,
+                     "tolerance": r.tolerance, "predicted": float(m), "standard_error": float(sd),
+                     "ci95": [float(m - h), float(m + h)], "surrogate": s.describe()}
+                    for r, m, sd, h, s in zip(responses, res.predicted, res.predicted_std,
+                                              res.half_width, res.surrogates, strict=True)],
+                "steps": [{"runs": st.runs, "chosen_coded": st.chosen.tolist(),
+                           "predicted": st.predicted.tolist(),
+                           "half_width": st.half_width.tolist(), "reached": st.reached}
+                          for st in res.steps]}}
+        log.info("particle: bayes chose %s (%s); verified %.3f deg (95 %% CI %.2f-%.2f)",
+                 found, res.stopped, verification["mean_deg"], *verification["ci95_deg"])
+        return params, report, verification
+
+    def _posterior(self, posterior, factors: list[Factor]) -> dict[str, Any]:
+        """The posterior's summary for results.json; its draws in tables/."""
+        half = np.array([f.half_range for f in factors])
+        samples = np.column_stack([f.decode(posterior.samples[:, j])
+                                   for j, f in enumerate(factors)])
+        self._table("posterior_samples.csv", [f.name for f in factors], samples.tolist())
+        ci = posterior.ci95
+        return {
+            "samples_file": "tables/posterior_samples.csv",
+            "mean": {f.name: float(f.decode(m)) for f, m in zip(factors, posterior.mean,
+                                                                 strict=True)},
+            "std": {f.name: float(s * h) for f, s, h in zip(factors, posterior.std, half,
+                                                            strict=True)},
+            "ci95": {f.name: [float(f.decode(c[0])), float(f.decode(c[1]))]
+                     for f, c in zip(factors, ci, strict=True)},
+            "effective_samples": posterior.effective_samples,
+            "draws": len(samples),
+            "method": "importance resample of a scrambled Sobol set over the ranges (uniform "
+                      "prior), weighted by each response's likelihood of its target under the "
+                      "surrogate's mean and spread and the target's standard error"}
 
     def _uncertainty(self, surface, point, target: Target, bounds, factors) -> dict[str, Any]:
         """The predicted mean's interval at the chosen point, and the range of
@@ -528,9 +678,12 @@ class Campaign:
 
     @property
     def _angle_key(self) -> str:
-        """The simulated repose angle the particle stage calibrates to."""
-        return ("repose_angle_image_deg" if self.config.particle.angle_method == "photo"
-                else "repose_angle_deg")
+        """The simulated repose angle the particle stage calibrates to (bayes: the first
+        angle among its responses)."""
+        p = self.config.particle
+        if p.method == "bayes":
+            return next(r.name for r in p.calibrated_responses() if r.name in ANGLES)
+        return "repose_angle_image_deg" if p.angle_method == "photo" else "repose_angle_deg"
 
     # ------------------------------------------------------------------ runs
 
@@ -553,8 +706,10 @@ class Campaign:
             self._experiments[name] = EXPERIMENTS[name](config)
         return self._experiments[name]
 
-    def _simulate(self, stage: str, tasks: list[Task]) -> list[dict[str, Any]]:
-        """Results of ``tasks`` in order: stored ones reused, the rest simulated."""
+    def _simulate(self, stage: str, tasks: list[Task], shown: tuple[int, int] | None = None
+                  ) -> list[dict[str, Any]]:
+        """Results of ``tasks`` in order: stored ones reused, the rest simulated. ``shown``:
+        (runs before these, the stage's total) for a stage run in batches' progress."""
         planned = self._planned.setdefault(stage, set())  # a stage run in batches adds up
         planned.update(t.digest for t in tasks)
         self._used.update(t.digest for t in tasks)
@@ -570,7 +725,8 @@ class Campaign:
                 todo.append(t)
                 queued.add(t.digest)
         done = len(tasks) - len(todo)
-        self.progress(stage, done, len(tasks))
+        before, total = shown or (0, len(tasks))
+        self.progress(stage, before + done, total)
         for attempt in (1, 2):
             failed = []
             for task, (result, wall, error, arrays) in self.executor.map(todo):
@@ -583,7 +739,7 @@ class Campaign:
                     results[task.digest] = result
                     self.simulations += 1
                     done += 1
-                    self.progress(stage, done, len(tasks))
+                    self.progress(stage, before + done, total)
                 else:
                     log.warning("%s: run %s (seed %d) failed (attempt %d): %s", stage,
                                 task.digest[:12], task.seed, attempt, error)
@@ -646,6 +802,15 @@ class _Pile:
                 **({"reason": "the pile ran out into a layer too low to have a flank in "
                               "some direction (angle 0 there): left out of the fit"}
                    if self.collapsed and leave_out else {})}
+
+
+def _response(result: dict[str, Any], name: str, stage: str) -> float:
+    """A response of a stored repose run (a run stored by a demcal before that response
+    was measured has none)."""
+    if name not in result:
+        raise CampaignError(f"{stage}: a stored repose run has no {name!r}: an earlier demcal "
+                            "stored it; start a new --out folder")
+    return float(result[name])
 
 
 def _collapsed(result: dict[str, Any]) -> bool:

@@ -19,6 +19,8 @@ Replicates = Annotated[int, Field(ge=1, le=1000)]
 Angle = Annotated[float, Field(gt=0, lt=90)]
 
 
+BUDGET, BAYES_BUDGET = 150, 75  # particle-stage simulations (bayes: half the chain's)
+QUICK_BAYES_BUDGET = 32
 MAX_SWEEP_LEVELS = 200
 # the domains of the contact parameters a campaign varies (as ContactParameters checks them)
 DOMAINS = {"restitution": (lambda v: 0 < v <= 1, "in (0, 1]"),
@@ -70,6 +72,50 @@ class WallConfig(_Section):
     verification_replicates: Replicates = 3
 
 
+ANGLES = ("repose_angle_deg", "repose_angle_image_deg")
+# what the bayes method can calibrate to: a repose test's result and its unit
+RESPONSES = {"repose_angle_deg": "deg", "repose_angle_image_deg": "deg",
+             "pile_height_mm": "mm", "bulk_density_kg_m3": "kg/m3"}
+
+
+class Response(_Section):
+    """A repose-test result the bayes method calibrates to: ``name`` (``RESPONSES``), its
+    bench ``target`` (one value, its repeats, or a mean with ``std`` and ``n``; a repose
+    angle's default is the campaign's repose target) and ``tolerance``, the stop rule's
+    half-width on its mean (an angle's default: ``tolerance_deg``)."""
+
+    name: Literal["repose_angle_deg", "repose_angle_image_deg", "pile_height_mm",
+                  "bulk_density_kg_m3"]
+    target: Annotated[float, Field(gt=0)] | list[Annotated[float, Field(gt=0)]] | None = None
+    std: Annotated[float, Field(gt=0)] | None = None
+    n: Annotated[int, Field(ge=2)] | None = None
+    tolerance: Annotated[float, Field(gt=0)] | None = None
+
+    @model_validator(mode="after")
+    def _complete(self) -> Response:
+        if self.name not in ANGLES and (self.target is None or self.tolerance is None):
+            raise ValueError(f"response {self.name}: give its target and tolerance (in "
+                             f"{RESPONSES[self.name]})")
+        if (self.std is None) != (self.n is None):
+            raise ValueError(f"response {self.name}: std and n go together")
+        if self.std is not None and not isinstance(self.target, float):
+            raise ValueError(f"response {self.name}: std and n need target as one number, "
+                             "the mean")
+        if isinstance(self.target, list) and not self.target:
+            raise ValueError(f"response {self.name}: target = []: give at least one value")
+        return self
+
+    def bench_target(self):
+        """The target as a ``rsm.Target`` (None: not given here)."""
+        from demcal.rsm.refine import Target
+
+        if self.target is None:
+            return None
+        if isinstance(self.target, list):
+            return Target.of(self.target)
+        return Target.from_summary(self.target, self.std, self.n or 1)
+
+
 class ParticleConfig(_Section):
     """Particle-particle stage (paper: Tables 4-8): steepest ascent over the three ranges
     in ``levels`` levels, a CCD around the best level, quadratic model, optimisation to the
@@ -82,9 +128,17 @@ class ParticleConfig(_Section):
     interval of its predicted mean is within ±``tolerance_deg`` or the stage has used
     ``budget`` simulations (verification included); ``verification_replicates`` fresh
     piles verify it (default 10). ``method = "paper"`` is the paper's chain exactly: one
-    pile per point, no refinement, 5 verification runs by default."""
+    pile per point, no refinement, 5 verification runs by default.
 
-    method: Literal["replicated", "paper"] = "replicated"
+    ``method = "bayes"``: ``initial`` piles of a Sobol design over the ranges, then batches
+    (``batch``, default the executor's workers) where a Gaussian-process surrogate best
+    resolves the parameters that reproduce the targets (``demcal.bayes``), one fresh seed
+    a pile, until the 95 % interval of each response's predicted mean at the chosen point
+    is within its tolerance or the stage has used ``budget`` simulations (default 75,
+    verification included); then the posterior of the three parameters. ``responses``:
+    what it calibrates to (default: the repose angle of ``angle_method``)."""
+
+    method: Literal["replicated", "paper", "bayes"] = "replicated"
     restitution: tuple[float, float] = (0.15, 0.75)
     static_friction: tuple[float, float] = (0.20, 0.50)
     rolling_friction: tuple[float, float] = (0.02, 0.20)
@@ -93,8 +147,10 @@ class ParticleConfig(_Section):
     center_points: Annotated[int, Field(ge=1, le=20)] = 6
     replicates: Replicates | None = None
     tolerance_deg: Annotated[float, Field(gt=0, le=10)] = 0.5
-    budget: Annotated[int, Field(ge=1, le=100_000)] = 150
-    batch: Annotated[int, Field(ge=1, le=1000)] = 10
+    budget: Annotated[int, Field(ge=1, le=100_000)] | None = None
+    batch: Annotated[int, Field(ge=1, le=1000)] | None = None
+    initial: Annotated[int, Field(ge=4, le=10_000)] = 16
+    responses: list[Response] | None = None
     verification_replicates: Replicates | None = None
     # the simulated angle calibrated to: the slab method (the paper's) or the photo method
     # on silhouettes, as a bench angle measured from photos is (docs/validation.md)
@@ -103,7 +159,26 @@ class ParticleConfig(_Section):
     @property
     def piles(self) -> int:
         """Piles per design point."""
-        return 1 if self.method == "paper" else (self.replicates or 2)
+        return 1 if self.method in ("paper", "bayes") else (self.replicates or 2)
+
+    @property
+    def simulation_budget(self) -> int:
+        """The most simulations of the stage: ``budget``, or 150 (replicated; bayes: 75,
+        half of it)."""
+        return self.budget or (BAYES_BUDGET if self.method == "bayes" else BUDGET)
+
+    @property
+    def refinement_batch(self) -> int:
+        return self.batch or 10
+
+    def calibrated_responses(self) -> list[Response]:
+        """The bayes method's responses: ``responses``, or the repose angle alone."""
+        angle = ("repose_angle_image_deg" if self.angle_method == "photo"
+                 else "repose_angle_deg")
+        return self.responses or [Response(name=angle)]
+
+    def tolerance(self, response: Response) -> float:
+        return response.tolerance or self.tolerance_deg
 
     @property
     def verification_piles(self) -> int:
@@ -119,10 +194,27 @@ class ParticleConfig(_Section):
         if self.method == "paper" and self.replicates not in (None, 1):
             raise ValueError(f"replicates = {self.replicates}: the paper method runs each "
                              'point once; replicates are for method = "replicated"')
-        if self.method == "replicated" and self.planned() > self.budget:
+        if self.method != "bayes":
+            given = [k for k in ("initial", "responses") if k in self.model_fields_set]
+            if given:
+                raise ValueError(f"{given[0]}: for method = \"bayes\" only")
+        else:
+            names = [r.name for r in self.calibrated_responses()]
+            if len(set(names)) < len(names):
+                raise ValueError(f"responses {names}: each response once")
+            if not any(n in ANGLES for n in names):
+                raise ValueError(f"responses {names}: include a repose angle ("
+                                 f"{' or '.join(ANGLES)}); the verification measures it")
+            need = self.initial + self.verification_piles
+            if need > self.simulation_budget:
+                raise ValueError(f"budget = {self.simulation_budget}: the Sobol start "
+                                 f"(initial = {self.initial}) and the verification "
+                                 f"({self.verification_piles}) need {need}; raise budget or "
+                                 "lower initial")
+        if self.method == "replicated" and self.planned() > self.simulation_budget:
             raise ValueError(
-                f"budget = {self.budget}: the climb ({self.levels} levels), the CCD and the "
-                f"verification alone need {self.planned()} simulations at {self.piles} "
+                f"budget = {self.simulation_budget}: the climb ({self.levels} levels), the CCD "
+                f"and the verification alone need {self.planned()} simulations at {self.piles} "
                 "piles a point; raise budget or lower replicates, levels or center_points")
         return self
 
@@ -230,8 +322,10 @@ class CampaignConfig(_Section):
         return self
 
     def experiment_config(self, name: str) -> dict[str, Any]:
-        extra = {"image_method": True} if (name == "repose" and
-                                           self.particle.angle_method == "photo") else {}
+        p = self.particle
+        photo = p.angle_method == "photo" or (p.method == "bayes" and any(
+            r.name == "repose_angle_image_deg" for r in p.calibrated_responses()))
+        extra = {"image_method": True} if name == "repose" and photo else {}
         run = {"engine": self.engine, **({"mpi_ranks": self.mpi_ranks}
                                           if ENGINES[self.engine].mpi else {})}
         return {"material": self.material, "wall_material": self.wall_material, **run,
@@ -242,7 +336,8 @@ class CampaignConfig(_Section):
         tilts, a 5-level climb and a face-centred CCD with 2 centre points, 2 piles a point,
         a particle budget of ``QUICK_BUDGET`` simulations with 5 verification piles (the
         paper method: single runs and 3 verification runs); the repose test as in the full
-        campaign. A first look in minutes: its interval is wider than the full campaign's."""
+        campaign (bayes: a Sobol start of at most 12 and a budget of ``QUICK_BAYES_BUDGET``).
+        A first look in minutes: its interval is wider than the full campaign's."""
         w, p = self.wall, self.particle
 
         def four(sw: Sweep) -> Sweep:  # four levels: the fewest a quadratic can be tested on
@@ -258,6 +353,8 @@ class CampaignConfig(_Section):
             "particle": p.model_copy(update=(
                 {"levels": 5, "ccd": "face", "center_points": 2, "verification_replicates": 3}
                 if p.method == "paper" else
+                {"initial": min(p.initial, 12), "budget": QUICK_BAYES_BUDGET,
+                 "verification_replicates": 5} if p.method == "bayes" else
                 {"levels": 5, "ccd": "face", "center_points": 2, "replicates": 2,
                  "budget": QUICK_BUDGET, "verification_replicates": 5})),
             "experiments": ex})
@@ -305,7 +402,9 @@ verification_replicates = 3
 
 [particle]                       # particle-particle: climb, CCD, optimum (Tables 4-8)
 method = "replicated"            # the mean pile: replicates on common seeds, refinement;
-                                 # or "paper": one pile a point, exactly the paper's chain
+                                 # or "paper": one pile a point, exactly the paper's chain;
+                                 # or "bayes": a Gaussian-process surrogate, sequential
+                                 # batches, the posterior of B1, B2, B3 (half the runs)
 restitution = [0.15, 0.75]
 static_friction = [0.20, 0.50]
 rolling_friction = [0.02, 0.20]
@@ -314,8 +413,13 @@ ccd = "rotatable"                # rotatable, face or inscribed
 center_points = 6
 # replicates = 2                 # piles per ascent level, CCD run (paper method: 1)
 tolerance_deg = 0.5              # refinement stops at this 95 % half-width of the mean
-budget = 150                     # most simulations of the whole particle stage
-batch = 10                       # refinement piles between refits
+# budget = 150                   # most simulations of the whole particle stage (bayes: 75)
+# batch = 10                     # piles between refits (bayes: the executor's workers)
+# initial = 16                   # bayes: the Sobol start
+# responses = [{name = "repose_angle_deg"},   # bayes: what it calibrates to; also
+#              {name = "bulk_density_kg_m3", target = 640.0, tolerance = 5.0}]
+#              # pile_height_mm, repose_angle_image_deg; target: a value, its repeats,
+#              # or a mean with std and n
 angle_method = "slab"            # or "photo": silhouettes measured like bench photos
 # verification_replicates = 10   # fresh piles at the calibrated set (paper method: 5)
 

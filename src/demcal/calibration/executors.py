@@ -80,6 +80,11 @@ class Executor(ABC):
         """Stop now: the runs in flight are dropped (an interrupted campaign)."""
         self.close()
 
+    @property
+    def slots(self) -> int:
+        """How many runs go at once (the bayes method's batch)."""
+        return 1
+
     def warm(self, entries: list[tuple[str, str, int]]) -> Iterator[Any]:
         """Compile the engine's step loops ``entries`` (``demcal.engine.warm.plan``) where
         the runs will run, yielding each as it is ready: here, in this process."""
@@ -148,6 +153,10 @@ class ProcessExecutor(Executor):
                                          mp_context=multiprocessing.get_context("spawn"),
                                          initializer=_worker_start, initargs=(os.getpid(),))
 
+    @property
+    def slots(self) -> int:
+        return self.workers
+
     def map(self, tasks):
         futures = {self._pool.submit(run_task, t): t for t in tasks}
         for f in as_completed(futures):
@@ -204,6 +213,10 @@ class DaskExecutor(Executor):
         by_key = {f.key: t for f, t in zip(futures, tasks, strict=True)}
         for f in dask_completed(futures):
             yield by_key[f.key], f.result()
+
+    @property
+    def slots(self) -> int:
+        return max(len(self._client.scheduler_info().get("workers", {})), 1)
 
     def warm(self, entries):
         """Spread over the workers: on a cluster, warm one node of each kind (or share

@@ -102,6 +102,58 @@ class TargetValue(_Part):
     ci95_deg: list[float]
 
 
+class BayesResponse(_Part):
+    """One response of the bayes method: its target, tolerance, the surrogate's mean and
+    its interval at the chosen point, and the fitted surrogate."""
+
+    name: str
+    target: float
+    target_standard_error: float
+    tolerance: float
+    predicted: float
+    standard_error: float
+    ci95: list[float]
+    surrogate: dict[str, Any]
+
+
+class BayesStep(_Part):
+    runs: int
+    chosen_coded: list[float]
+    predicted: list[float]
+    half_width: list[float]
+    reached: bool
+
+
+class Bayes(_Part):
+    """The bayes method's sequential design: its start, batch and budget, why it stopped,
+    the chosen point (coded), each response, every refit."""
+
+    initial: int
+    batch: int
+    budget: int
+    stopped: str
+    met: bool
+    reached: bool
+    factors: dict[str, tuple[float, float]]
+    chosen_coded: list[float]
+    criterion: str
+    responses: list[BayesResponse]
+    steps: list[BayesStep]
+
+
+class PosteriorSummary(_Part):
+    """The posterior of the particle parameters (bayes method): its draws' file (relative
+    to the campaign folder), and each parameter's mean, std and central 95 % interval."""
+
+    samples_file: str
+    mean: dict[str, float]
+    std: dict[str, float]
+    ci95: dict[str, list[float]]
+    effective_samples: float
+    draws: int
+    method: str
+
+
 class Uncertainty(_Part):
     predicted_deg: float
     standard_error_deg: float
@@ -144,7 +196,7 @@ class ParticleStage(_Part):
     campaign stopped after the climb has ``ascent`` only."""
 
     skipped: bool = False
-    method: Literal["paper", "replicated"] | None = None
+    method: Literal["paper", "replicated", "bayes"] | None = None
     ascent: Ascent | None = None
     ccd: CCD | None = None
     runs: list[Pile] = []
@@ -161,6 +213,7 @@ class ParticleStage(_Part):
     simulations: int | None = None  # distinct repose runs the stage rests on
     solutions: list[Solution] = []
     refinement: Refinement | None = None
+    bayes: Bayes | None = None
 
 
 class Verification(_Part):
@@ -175,6 +228,7 @@ class Verification(_Part):
     ci95_deg: list[float]
     target_in_ci: bool | None
     mean_relative_error_percent: float
+    responses: dict[str, dict[str, Any]] | None = None  # bayes: each further response
     predicted_deg: float
     seeds: list[int]
     digests: list[str]
@@ -215,6 +269,7 @@ class CampaignResult(_Part):
     particle_wall: PairValues
     particle_particle: PairValues
     verification: Verification | None = None
+    posterior: PosteriorSummary | None = None
     runs: RunCounts
 
     @model_validator(mode="before")

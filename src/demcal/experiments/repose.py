@@ -7,7 +7,8 @@ acrylic plate, 22.5 degrees on the bench).
    translation and of rotation about horizontal axes, ``ParticleState.moving_energy``); the
    spheres whose centres lie above the rim are struck off, as a bench user levels the
    cylinder. If the bed falls short of the rim by more than a diameter, another column is
-   poured on top (up to ``max_fill_rounds``). The count is reported.
+   poured on top (up to ``max_fill_rounds``). The count and the bed's bulk density (its
+   mass over the cylinder's volume) are reported.
 2. Lift: a simulation with the cylinder of its real height (the bed keeps its positions and
    starts at rest) lifts it at ``lift_speed_m_s`` until its bottom edge clears the highest
    sphere top by ``clearance_mm``.
@@ -116,8 +117,12 @@ class CylinderLiftReposeTest(Experiment):
         self._check_settled(out, "settle", "after the lift")
         values, arrays = self._measure(out.position, out.radius)
         lift, settled = out.events["lift"], out.events["settle"]
+        # the filled cylinder's bulk density before the lift: the struck-off bed's mass
+        # over the cylinder's volume, as a bench user weighs a levelled cylinder
+        bulk = (self.particle.density * 4.0 / 3.0 * math.pi * float(np.sum(rad ** 3))
+                / (math.pi * cylinder.radius ** 2 * cylinder.height))
         values.update(n_filled=len(rad), fill_rounds=rounds, lift_time_s=lift * out.dt,
-                      settle_time_s=(settled - lift) * out.dt)
+                      settle_time_s=(settled - lift) * out.dt, bulk_density_kg_m3=bulk)
         return values, len(rad), out, arrays
 
     def _check(self) -> None:

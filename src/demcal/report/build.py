@@ -48,14 +48,18 @@ def build_report(out: str | Path) -> Path:
     for stage in WALL:
         _wall_stage(page, data, stage)
     particle = data.stage("particle") or ParticleStage()
-    _ascent(page, data, particle)
-    surface, alpha = _ccd(page, data, particle)
-    if surface is not None:
-        _surfaces(page, data, particle, surface, alpha)
-    _refinement(page, particle)
-    _optimisation(page, particle)
-    if surface is not None and particle.uncertainty is not None:
-        _uncertainty(page, data, particle, surface, alpha)
+    if particle.method == "bayes":
+        _bayes(page, data, particle)
+        _posterior(page, data, particle)
+    else:
+        _ascent(page, data, particle)
+        surface, alpha = _ccd(page, data, particle)
+        if surface is not None:
+            _surfaces(page, data, particle, surface, alpha)
+        _refinement(page, particle)
+        _optimisation(page, particle)
+        if surface is not None and particle.uncertainty is not None:
+            _uncertainty(page, data, particle, surface, alpha)
     _verification(page, data)
     _pile(page, data)
     _run_statistics(page, data)
@@ -318,6 +322,104 @@ def _uncertainty(page: Page, data: CampaignData, particle: ParticleStage, surfac
         + (" (design bound)" if opens[0] else "") + f" to {hi:.4g}"
         + (" (design bound)" if opens[1] else "")
         + "</b> gives a predicted mean the data cannot tell from the target at 95 %.")
+
+
+def _bayes(page: Page, data: CampaignData, particle: ParticleStage) -> None:
+    page.heading("Bayesian calibration: the sequential design", "bayes")
+    b, runs = particle.bayes, particle.runs
+    names = [PAPER_SYMBOLS[s] for s in ("B1", "B2", "B3")]
+    syms = [SYMBOL[n] for n in names]
+    if b is None:
+        _pending(page, data, ["particle_bayes"])
+        if not runs:
+            return
+    ranges = [tuple(b.factors[n]) if b else (min(getattr(r, n) for r in runs),
+                                             max(getattr(r, n) for r in runs)) for n in names]
+    points = np.array([[getattr(r, n) for n in names] for r in runs])
+    angles = np.array([r.angle_deg for r in runs])
+    flat = np.array([r.collapsed for r in runs])
+    chosen = ([particle.optimum[n] for n in names] if particle.optimum else points[-1])
+    initial = b.initial if b else len(runs)
+    page.figure("bayes_runs", figures.bayes_runs(points, angles, flat, initial, syms, ranges,
+                                                 chosen, "repose angle [°]"),
+                f"Every pile of the stage: the Sobol start ({initial} piles, squares), then "
+                "the sequential batches (dots); crosses: piles that ran flat (no flank to "
+                "measure: their neighbourhood is ruled out); star: the calibrated set. "
+                "Each pile has its own seed.")
+    if b is None:
+        return
+    tol = {r.name: r.tolerance for r in b.responses}
+    page.table("bayes_steps", ["refit", "runs", *syms,
+                               *(f"{r.name} predicted" for r in b.responses),
+                               *(f"{r.name} 95 % half-width" for r in b.responses)],
+               [[i + 1, st.runs, *(Factor(n, *b.factors[n]).decode(c) for n, c in
+                                   zip(names, st.chosen_coded, strict=True)),
+                 *st.predicted, *st.half_width] for i, st in enumerate(b.steps)])
+    page.figure("bayes_convergence", figures.convergence(
+        [st.runs for st in b.steps],
+        {r.name: [st.half_width[k] for st in b.steps] for k, r in enumerate(b.responses)},
+        tol), "The 95 % half-width of each response's predicted mean at the chosen point, "
+                 "in units of its tolerance, after each refit.")
+    how = ("It stopped when every response's 95 % interval at the chosen point was within "
+           "its tolerance." if b.met else
+           f"<b>It stopped on the simulation budget</b> ({b.budget} simulations for the "
+           "particle stage, verification included) before every interval reached its "
+           "tolerance: raise <code>[particle] budget</code> to narrow it.")
+    page.text(
+        f"{initial} piles of a scrambled Sobol design over the ranges, then batches of "
+        f"{b.batch} (the workers), each pile placed by the {html.escape(b.criterion)}. A "
+        "Gaussian process per response (Matérn 5/2, a length scale per parameter, and a "
+        "white-noise term for the scatter between seeds, fitted by maximum likelihood) "
+        "is refitted after each batch; the calibrated set is the point nearest the centre "
+        "of the ranges (coded units) where every predicted mean meets its target. " + how)
+    page.table("bayes_responses", ["response", "target", "target s.e.", "tolerance",
+                                   "predicted at the set", "95 % interval",
+                                   "noise sd (one run)", "length scales (coded)"],
+               [[r.name, r.target, r.target_standard_error, r.tolerance, r.predicted,
+                 f"{r.ci95[0]:.4g} to {r.ci95[1]:.4g}", r.surrogate["noise_std"],
+                 ", ".join(f"{v:.3g}" for v in r.surrogate["length_scales_coded"])]
+                for r in b.responses])
+
+
+def _posterior(page: Page, data: CampaignData, particle: ParticleStage) -> None:
+    page.heading("The posterior of B1, B2, B3", "posterior")
+    post = data.results.posterior
+    if post is None or particle.bayes is None:
+        page.text("Not finished yet.", "pending")
+        return
+    names = list(post.mean)
+    syms = [SYMBOL.get(n, n) for n in names]
+    b = particle.bayes
+    samples = data.posterior_samples()
+    ranges = [tuple(b.factors[n]) for n in names]
+    page.table("posterior", ["parameter", "mean", "std", "95 % interval", "calibrated set",
+                             "share of the range"],
+               [[s, post.mean[n], post.std[n], f"{post.ci95[n][0]:.4g} to "
+                 f"{post.ci95[n][1]:.4g}", particle.optimum[n],
+                 f"{100 * (post.ci95[n][1] - post.ci95[n][0]) / (r[1] - r[0]):.0f} %"]
+                for s, n, r in zip(syms, names, ranges, strict=True)])
+    if samples is not None:
+        page.figure("posterior_corner", figures.posterior_corner(
+            samples, syms, ranges, [particle.optimum[n] for n in names]),
+            f"{post.draws} draws of the posterior: each parameter's marginal (diagonal) and "
+            "each pair (below), over the search ranges; red: the calibrated set.")
+        corr = np.corrcoef(samples.T)
+        pairs = [(i, j) for i in range(len(names)) for j in range(i)]
+        page.text("Posterior correlations: " + ", ".join(
+            f"{syms[j]}-{syms[i]} {corr[i, j]:+.2f}" for i, j in pairs) + ".")
+    identified = [s for s, n, r in zip(syms, names, ranges, strict=True)
+                  if post.ci95[n][1] - post.ci95[n][0] < 0.5 * (r[1] - r[0])]
+    ridge = len(b.responses) < len(names)
+    page.text(
+        "Uniform prior over the ranges; likelihood of each bench target under the "
+        "surrogate's mean and its uncertainty, with the target's own standard error; "
+        f"{html.escape(post.method)}; {post.effective_samples:.0f} effective samples. "
+        + (f"With {len(b.responses)} response{'s' if len(b.responses) > 1 else ''} for "
+           f"{len(names)} parameters the data pin a surface, not a point: the posterior is "
+           "a ridge through the ranges, and the set reported is one point of it (the rule "
+           "above). " if ridge else "")
+        + ("Parameters whose 95 % interval spans less than half their range: "
+           + (", ".join(identified) if identified else "none") + "."))
 
 
 def _surfaces(page: Page, data, particle: ParticleStage, surface, alpha: float) -> None:

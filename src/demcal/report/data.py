@@ -99,3 +99,19 @@ class CampaignData:
                 if arrays is not None:
                     return f"{run.stage} run {run.digest[:10]}", arrays
         return None
+
+    def posterior_samples(self) -> np.ndarray | None:
+        """The bayes method's posterior draws (n, 3), or None when not written (yet) or not
+        readable as a table of numbers."""
+        from demcal.files import read_text
+
+        post = self.results.posterior
+        path = None if post is None else self.out / post.samples_file
+        if path is None or not path.is_file():
+            return None
+        try:
+            rows = read_text(path).splitlines()[1:]
+            samples = np.array([[float(v) for v in row.split(",")] for row in rows if row])
+        except (DemcalError, ValueError):
+            return None
+        return samples if samples.ndim == 2 and len(samples) else None

@@ -195,3 +195,71 @@ def pile(position, radius, angle: ReposeAngle, axis=(0.0, 0.0)) -> Figure:
 
 def factor_pairs(k: int) -> list[tuple[int, int]]:
     return list(itertools.combinations(range(k), 2))
+
+
+def posterior_corner(samples, names: list[str], ranges, chosen) -> Figure:
+    """The posterior's draws (n, k) as a corner plot: each parameter's marginal (diagonal)
+    and each pair's draws (below), over the search ranges; the chosen set as a star."""
+    samples = np.asarray(samples)
+    k = len(names)
+    fig = Figure(figsize=(2.4 * k, 2.3 * k), layout="constrained")
+    axes = fig.subplots(k, k, squeeze=False)
+    for i in range(k):
+        for j in range(k):
+            ax = axes[i, j]
+            if j > i:
+                ax.set_axis_off()
+                continue
+            if i == j:
+                ax.hist(samples[:, j], bins=30, range=ranges[j], density=True,
+                        color="#9ecae1", edgecolor=POINT, lw=0.4)
+                ax.axvline(chosen[j], color=LINE, lw=1.0)
+                ax.set(xlim=ranges[j], yticks=[])
+            else:
+                ax.plot(samples[:, j], samples[:, i], ".", color=POINT, ms=1.5, alpha=0.25)
+                ax.plot([chosen[j]], [chosen[i]], "*", color=LINE, ms=10)
+                ax.set(xlim=ranges[j], ylim=ranges[i])
+                if j == 0:
+                    ax.set_ylabel(names[i])
+            if i == k - 1:
+                ax.set_xlabel(names[j])
+    return fig
+
+
+def bayes_runs(points, values, flat, initial: int, names: list[str], ranges, chosen,
+               label: str) -> Figure:
+    """The bayes method's runs over each pair of parameters, coloured by the response; the
+    space-filling start as squares, the sequential runs as dots, flat piles as crosses."""
+    points, values, flat = np.asarray(points), np.asarray(values), np.asarray(flat, bool)
+    pairs = factor_pairs(len(names))
+    fig = Figure(figsize=(3.6 * len(pairs), 3.3), layout="constrained")
+    axes = fig.subplots(1, len(pairs), squeeze=False)[0]
+    order = np.arange(len(points))
+    standing = ~flat
+    lo, hi = (np.nanmin(values[standing]), np.nanmax(values[standing])) if standing.any() \
+        else (0.0, 1.0)
+    for ax, (a, b) in zip(axes, pairs, strict=True):
+        for mask, marker in ((standing & (order < initial), "s"),
+                             (standing & (order >= initial), "o")):
+            sc = ax.scatter(points[mask, a], points[mask, b], c=values[mask], marker=marker,
+                            s=22, cmap="viridis", vmin=lo, vmax=hi, edgecolors="k",
+                            linewidths=0.3)
+        ax.plot(points[flat, a], points[flat, b], "x", color="0.4", ms=5)
+        ax.plot([chosen[a]], [chosen[b]], "*", color=LINE, ms=12)
+        ax.set(xlim=ranges[a], ylim=ranges[b], xlabel=names[a], ylabel=names[b])
+    fig.colorbar(sc, ax=axes[-1], label=label, shrink=0.85)
+    return fig
+
+
+def convergence(runs, half_widths: dict[str, list[float]], tolerances: dict[str, float]
+                ) -> Figure:
+    """The 95 % half-width of each response's predicted mean at the chosen point after
+    each refit, against the runs it rests on, with each tolerance (dashed)."""
+    fig = Figure(figsize=(5.0, 3.4), layout="constrained")
+    ax = fig.subplots()
+    for name, half in half_widths.items():
+        ax.plot(runs, np.asarray(half) / tolerances[name], "o-", ms=3, label=name)
+    ax.axhline(1.0, color="0.4", ls="--", lw=0.8)
+    ax.set(xlabel="runs in the fit", ylabel="half-width / tolerance", yscale="log")
+    ax.legend(fontsize=8)
+    return fig

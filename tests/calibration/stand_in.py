@@ -1,0 +1,38 @@
+"""A repose 'run' in no time for the bayes method's campaign tests: the angle a smooth
+function of B1, B2, B3 plus a seed's scatter of 1 degree, flat (no flank in one direction)
+where B3 < 0.04, with a pile height and a fill's bulk density. ``python -m
+tests.calibration.stand_in CONFIG OUT`` runs a serial campaign on it (slowed to 0.05 s a
+run, so a test can kill it mid-method)."""
+
+import sys
+import time
+
+import numpy as np
+
+from demcal.calibration import executors as ex
+
+FLAT_BELOW = 0.04
+
+
+def angle(b1, b2, b3):
+    return 14.0 + 4.0 * b1 + 10.0 * b2 + 60.0 * b3
+
+
+def stand_in_pile(task, delay: float = 0.0):
+    p = task.params
+    rng = np.random.default_rng(task.seed)
+    b1, b2, b3 = p["restitution"], p["static_friction"], p["rolling_friction"]
+    a = angle(b1, b2, b3) + rng.normal(0.0, 1.0)
+    flat = b3 < FLAT_BELOW
+    by = {d: (0.0 if flat and d == "x" else a) for d in ("x", "y", "-x", "-y")}
+    time.sleep(delay)
+    return ({"repose_angle_deg": a, "repose_angle_by_direction_deg": by, "n_filled": 400,
+             "pile_height_mm": 20.0 + 0.5 * a, "bulk_density_kg_m3":
+             700.0 - 200.0 * b2 + rng.normal(0.0, 2.0)}, 0.0, None, {})
+
+
+if __name__ == "__main__":
+    from demcal.calibration import Campaign, load_campaign, make_executor
+
+    ex.run_task = lambda task: stand_in_pile(task, 0.05)
+    Campaign(load_campaign(sys.argv[1]), sys.argv[2], make_executor("serial")).run()
