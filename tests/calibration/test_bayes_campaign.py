@@ -173,3 +173,19 @@ def test_results_json_names_the_posterior(stand_in, tmp_path):
     assert set(raw["posterior"]) >= {"samples_file", "mean", "std", "ci95"}
     assert set(raw["posterior"]["mean"]) == {"restitution", "static_friction",
                                              "rolling_friction"}
+
+
+def test_the_cli_method_option_and_the_quick_preset(tmp_path):
+    from typer.testing import CliRunner
+
+    from demcal.cli import app
+
+    out = CliRunner().invoke(app, ["calibrate", "--method", "bayes", "--quick", "--check",
+                                   "--out", str(tmp_path / "o")])
+    assert out.exit_code == 0, out.output
+    assert "campaign checked" in out.output
+    quick = load_campaign(None).model_copy(update={"particle": load_campaign(None).particle
+                                                   .model_copy(update={"method": "bayes"})}
+                                           ).quick().particle
+    assert (quick.initial, quick.simulation_budget, quick.verification_piles) == (12, 32, 5)
+    assert load_campaign(None).particle.simulation_budget == 150

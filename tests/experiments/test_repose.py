@@ -44,6 +44,13 @@ def test_repose_at_the_papers_parameters_is_the_papers_simulated_pile(runs):
     v = r.values
     assert all(a > 5.0 for a in v["repose_angle_by_direction_deg"].values())
     assert 370 <= v["n_filled"] <= 420  # LIGGGHTS fills the same cylinder with 380-410
+    # the fill's bulk density: n_filled spheres of 7.1 mm (the record has no size spread)
+    # at 1252 kg/m3 over the 40 x 120 mm cylinder's volume, and a packing fraction of a
+    # poured bed struck off at the rim, below random close packing (0.64)
+    grain = 1252.0 * np.pi / 6 * 7.1e-3 ** 3
+    assert v["bulk_density_kg_m3"] == pytest.approx(
+        v["n_filled"] * grain / (np.pi * 0.02 ** 2 * 0.12), rel=1e-9)
+    assert 0.45 < v["bulk_density_kg_m3"] / 1252.0 < 0.64
     assert v["pile_height_mm"] > 3 * 7.1
     assert r.arrays["position"].shape == (v["n_on_plate"], 3)
     assert r.simulated_time_s > v["lift_time_s"] > 1.0

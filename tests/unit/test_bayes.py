@@ -9,7 +9,7 @@ import pytest
 from scipy import stats
 
 from demcal.bayes import Response, Surrogate, calibrate, sample_posterior
-from demcal.bayes.sequential import Feasible, pick_batch
+from demcal.bayes.sequential import Feasible, condition, pick_batch
 from demcal.errors import ConfigError
 from demcal.rsm.refine import Target
 
@@ -54,13 +54,12 @@ def test_the_batch_criterion_lowers_the_variance_as_a_refit_with_the_kernel_held
     resp = [Response("y", Target(0.0), 0.5)]
     chosen = np.array([0.1, -0.2])
     picked = pick_batch([s], resp, chosen, 3, Feasible(x, np.ones(20, bool)), seed=1)
-    # the criterion's own update, replayed on the points it picked
+    # the criterion's update (``condition``), replayed on the points it picked
     probe = np.vstack([chosen, rng.uniform(-1, 1, (5, 2))])
     z = np.vstack([probe, picked])
     cov = s.latent_cov(z)
     for i in range(len(probe), len(z)):
-        col = cov[:, i].copy()
-        cov -= np.outer(col, col) / (col[i] + s.noise_var)
+        condition(cov, i, s.noise_var)
     # the refit: the fitted kernel held, on standardised values as the fit used
     scale = s.gp._y_train_std
     held = GaussianProcessRegressor(s.gp.kernel_, optimizer=None, normalize_y=False)

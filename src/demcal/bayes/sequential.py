@@ -179,9 +179,17 @@ def pick_batch(surrogates, responses, chosen, m: int, feasible, seed: int) -> np
         best = int(np.argmax(gain))
         picked.append(best)
         for c, n in zip(covs, noise, strict=True):
-            col = c[:, best].copy()
-            c -= np.outer(col, col) / (col[best] + n)
+            condition(c, best, n)
     return z[picked]
+
+
+def condition(cov: np.ndarray, j: int, noise_var: float) -> np.ndarray:
+    """The covariance of the mean over a set of points once a run at point ``j`` of it is
+    added (a run's scatter ``noise_var``), in place: Cov - Cov[:, j] Cov[j, :] / (Var_j +
+    noise_var), what any outcome of that run leaves."""
+    col = cov[:, j].copy()
+    cov -= np.outer(col, col) / (col[j] + noise_var)
+    return cov
 
 
 def calibrate(responses: Sequence[Response], k: int,
