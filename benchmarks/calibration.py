@@ -36,13 +36,14 @@ VERIFY_ENTROPY = 0x5EED  # fresh piles: a seed sequence no campaign draws from
 
 
 def campaign(config: CampaignConfig, out: Path, workers: int) -> tuple[dict, float]:
+    """The campaign's results.json as a dict, and its wall time."""
     pool = make_executor("processes", workers)
     t0 = time.perf_counter()
     try:
         results = Campaign(config, out, pool).run()
     finally:
         pool.close()
-    return results, time.perf_counter() - t0
+    return results.model_dump(mode="json"), time.perf_counter() - t0
 
 
 def fresh_piles(results: dict, config: CampaignConfig, seed: int, half_width: float,
@@ -76,16 +77,21 @@ def fresh_piles(results: dict, config: CampaignConfig, seed: int, half_width: fl
             "covers": bool(abs(a.mean() - TARGET) <= h)}
 
 
-def _particle_minutes(out: Path) -> float:
-    """The particle stage's wall time: from its first run's start to its last run's end,
-    as the run store records them (``updated`` is when a run was stored)."""
+def _particle_minutes(out: Path, results: dict) -> float:
+    """The particle stage's wall time: from its first run's start to its last run's end, as
+    the run store records them (``updated``: when a run was stored), over this method's
+    stages and its verification runs (a store may hold another method's runs too)."""
     import sqlite3
 
+    method = results["stages"]["particle"]["method"]
+    stages = {"bayes": {"particle_bayes"}}.get(
+        method, {"particle_ascent", "particle_ccd", "particle_refinement"})
+    verification = set(results["verification"]["digests"])
     with sqlite3.connect(out / "runs.sqlite") as db:
-        first, last = db.execute("SELECT MIN(updated - wall_time_s), MAX(updated) FROM runs "
-                                 "WHERE stage LIKE 'particle%' AND status = 'succeeded'"
-                                 ).fetchone()
-    return 0.0 if first is None else (last - first) / 60
+        rows = db.execute("SELECT digest, stage, updated - wall_time_s, updated FROM runs "
+                          "WHERE status = 'succeeded'").fetchall()
+    spans = [(a, b) for d, stage, a, b in rows if stage in stages or d in verification]
+    return (max(b for _, b in spans) - min(a for a, _ in spans)) / 60 if spans else 0.0
 
 
 def _half(angles) -> float:
@@ -131,7 +137,7 @@ def main() -> None:
             stop = (particle.get("bayes") or particle.get("refinement") or {}).get("stopped",
                                                                                  "-")
             u = particle["uncertainty"]
-            rows.append([out.name, f"{wall / 60:.1f}", f"{_particle_minutes(out):.1f}",
+            rows.append([out.name, f"{wall / 60:.1f}", f"{_particle_minutes(out, results):.1f}",
                          particle["simulations"], stop,
                          f"{u['predicted_deg']:.2f} ± {u['ci95_deg'][1] - u['predicted_deg']:.2f}",
                          " / ".join(f"{results['particle_particle'][k]:.4g}" for k in

@@ -29,3 +29,14 @@ def test_the_users_material_campaign_checks_out_and_writes_nothing(tmp_path, mon
     assert result.exit_code == 0, result.output
     assert "campaign checked" in result.stdout
     assert not out.exists()
+
+
+def test_the_bayes_example_checks_out(tmp_path, monkeypatch):
+    monkeypatch.chdir(ROOT)
+    config = load_campaign(EXAMPLES / "bayes" / "campaign.toml")
+    assert config.particle.method == "bayes"
+    assert [r.name for r in config.particle.calibrated_responses()] == [
+        "repose_angle_deg", "bulk_density_kg_m3"]
+    result = CliRunner().invoke(app, ["calibrate", "examples/bayes/campaign.toml", "--out",
+                                      str(tmp_path / "b"), "--check"])
+    assert result.exit_code == 0, result.output

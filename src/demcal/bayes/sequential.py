@@ -144,8 +144,9 @@ def choose(surrogates: Sequence[Surrogate], responses: Sequence[Response], k: in
 def band_weights(surrogates, responses, points, feasible) -> np.ndarray:
     """Picheny's weight at ``points``: the density of matching every target, the
     surrogate's spread, the target's error and the tolerance combined (normalised; zero
-    where not ``feasible``)."""
-    logw = np.where(feasible(points), 0.0, -np.inf)
+    where not ``feasible``, unless nowhere is)."""
+    allowed = feasible(points)
+    logw = np.where(allowed | ~allowed.any(), 0.0, -np.inf)
     for s, r in zip(surrogates, responses, strict=True):
         mean, sd = s.mean_std(points)
         var = sd ** 2 + r.target.standard_error ** 2 + r.tolerance ** 2
