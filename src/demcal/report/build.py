@@ -409,15 +409,16 @@ def _posterior(page: Page, data: CampaignData, particle: ParticleStage) -> None:
             f"{syms[j]}-{syms[i]} {corr[i, j]:+.2f}" for i, j in pairs) + ".")
     identified = [s for s, n, r in zip(syms, names, ranges, strict=True)
                   if post.ci95[n][1] - post.ci95[n][0] < 0.5 * (r[1] - r[0])]
-    ridge = len(b.responses) < len(names)
+    free = len(names) - len(b.responses)
+    words = {1: "one", 2: "two", 3: "three"}
     page.text(
-        "Uniform prior over the ranges; likelihood of each bench target under the "
-        "surrogate's mean and its uncertainty, with the target's own standard error; "
-        f"{html.escape(post.method)}; {post.effective_samples:.0f} effective samples. "
-        + (f"With {len(b.responses)} response{'s' if len(b.responses) > 1 else ''} for "
-           f"{len(names)} parameters the data pin a surface, not a point: the posterior is "
-           "a ridge through the ranges, and the set reported is one point of it (the rule "
-           "above). " if ridge else "")
+        f"{html.escape(post.method[0].upper() + post.method[1:])}; "
+        f"{post.effective_samples:.0f} effective samples. "
+        + (f"With {words.get(len(b.responses), len(b.responses))} response"
+           f"{'s' if len(b.responses) > 1 else ''} for {words[len(names)]} parameters the "
+           f"targets pin a {'surface' if free == 2 else 'curve'}, not a point: the posterior "
+           "is a ridge through the ranges, and the set reported is one point of it (the "
+           "rule above). " if free in (1, 2) else "")
         + ("Parameters whose 95 % interval spans less than half their range: "
            + (", ".join(identified) if identified else "none") + "."))
 
