@@ -11,7 +11,7 @@ in its own folder (a rerun reuses the stored runs).
 
 Usage: ``python benchmarks/calibration.py [--quick] [--seeds 0 1] [--ci 0.6]
 [--max-piles 160] [--paper-piles 24] [--workers 2] [--methods replicated bayes paper]
-[--out bench-calibration]``
+[--budget N] [--out bench-calibration]``
 """
 
 from __future__ import annotations
@@ -108,6 +108,8 @@ def main() -> None:
     ap.add_argument("--paper-piles", type=int, default=24)
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--methods", nargs="+", default=["replicated", "bayes", "paper"])
+    ap.add_argument("--budget", type=int, default=None,
+                    help="the particle stage's budget of every method (default: each one's)")
     ap.add_argument("--out", type=Path, default=Path("bench-calibration"))
     a = ap.parse_args()
     logging.basicConfig(level=logging.WARNING)
@@ -118,11 +120,12 @@ def main() -> None:
     rows = []
     for seed in a.seeds:
         for method in a.methods:
-            base = CampaignConfig.model_validate({"seed": seed, "particle": {"method": method}})
+            particle = {"method": method, **({"budget": a.budget} if a.budget else {})}
+            base = CampaignConfig.model_validate({"seed": seed, "particle": particle})
             config = base.quick() if a.quick else base
             preset = "quick" if a.quick else "default"
-            out = a.out / f"{preset}_{method}_seed{seed}"
-            first = a.out / f"{preset}_{a.methods[0]}_seed{seed}" / "runs.sqlite"
+            out = a.out / f"{preset}_{method}{a.budget or ''}_seed{seed}"
+            first = a.out / f"{preset}_{a.methods[0]}{a.budget or ''}_seed{seed}" / "runs.sqlite"
             if method != a.methods[0] and first.exists() and not out.exists():
                 # the wall stages are the same runs: reuse them from the first method's store
                 out.mkdir(parents=True)

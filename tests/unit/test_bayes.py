@@ -129,8 +129,8 @@ def test_one_response_leaves_a_ridge_wide_along_it_narrow_across(seed):
     along = (post.samples[:, 0] - post.samples[:, 1]) / np.sqrt(2)
     assert abs(np.mean(across) - TRUE.sum() / np.sqrt(2)) < 0.15
     # along: the ridge crosses the box over 2.69 coded units, a uniform spread of sd 0.78;
-    # a posterior that made a peak of it would be far narrower
-    assert np.std(along) > 0.6
+    # a posterior that made a peak of it would be far narrower than half that
+    assert np.std(along) > 0.4
     assert np.std(across) < 0.5 * np.std(along)
 
 

@@ -211,6 +211,16 @@ def calibrate(responses: Sequence[Response], k: int,
     if not 3 <= initial <= budget or batch < 1 or not responses:
         raise ConfigError(f"bayes: initial {initial} (3 to budget {budget}), batch {batch} "
                           f"(>= 1), responses {len(responses)} (>= 1)")
+    from threadpoolctl import threadpool_limits
+
+    # one BLAS thread: a multi-threaded sum rounds otherwise, and a last bit of a fit can
+    # move a pick, so the same seed would give other runs on another machine
+    with threadpool_limits(limits=1):
+        return _calibrate(responses, k, simulate, initial, batch, budget, seed, on_step)
+
+
+def _calibrate(responses, k, simulate, initial, batch, budget, seed, on_step
+               ) -> BayesCalibration:
     tol = np.array([r.tolerance for r in responses])
     x = space_filling(initial, k, seed)
     y, ok = _checked(simulate(x), len(x), len(responses))

@@ -194,8 +194,9 @@ class ParticleConfig(_Section):
         if self.method == "paper" and self.replicates not in (None, 1):
             raise ValueError(f"replicates = {self.replicates}: the paper method runs each "
                              'point once; replicates are for method = "replicated"')
-        if self.method != "bayes":
-            given = [k for k in ("initial", "responses") if k in self.model_fields_set]
+        if self.method != "bayes":  # by value: a dumped config carries every default
+            given = [k for k in ("initial", "responses")
+                     if getattr(self, k) != ParticleConfig.model_fields[k].default]
             if given:
                 raise ValueError(f"{given[0]}: for method = \"bayes\" only")
         else:
