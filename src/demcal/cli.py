@@ -691,34 +691,31 @@ def _interruptible(out: Path):
 
 def _with_method(cfg, method: str):
     """The campaign with another particle-stage method (validated again)."""
-    from pydantic import ValidationError
-
-    from demcal.calibration.config import CampaignConfig
-    from demcal.errors import config_error_from_validation
-
     methods = ("replicated", "paper", "bayes")
     if method not in methods:
         raise ConfigError(f"--method {method!r}: allowed {', '.join(methods)}")
-    raw = cfg.model_dump(exclude_unset=True)
-    raw["particle"] = {**raw.get("particle", {}), "method": method}
-    try:
-        return CampaignConfig.model_validate(raw)
-    except ValidationError as err:
-        raise config_error_from_validation(err, "--method") from None
+    return _revalidated(cfg, {"particle": {**cfg.particle.model_dump(), "method": method}},
+                        "--method")
 
 
 def _with_engine(cfg, engine: str | None, mpi_ranks: int | None):
     """The campaign on another engine (validated again: LIGGGHTS' limits)."""
+    update = {k: v for k, v in (("engine", engine), ("mpi_ranks", mpi_ranks)) if v is not None}
+    return _revalidated(cfg, update, "--engine/--mpi-ranks")
+
+
+def _revalidated(cfg, update: dict, source: str):
+    """``cfg`` with ``update`` over its top-level fields, validated as a file would be (an
+    error names ``source``)."""
     from pydantic import ValidationError
 
     from demcal.calibration.config import CampaignConfig
     from demcal.errors import config_error_from_validation
 
-    update = {k: v for k, v in (("engine", engine), ("mpi_ranks", mpi_ranks)) if v is not None}
     try:
         return CampaignConfig.model_validate({**cfg.model_dump(), **update})
     except ValidationError as err:
-        raise config_error_from_validation(err, "--engine/--mpi-ranks") from None
+        raise config_error_from_validation(err, source) from None
 
 
 @contextmanager

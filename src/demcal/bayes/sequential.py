@@ -121,7 +121,8 @@ def choose(surrogates: Sequence[Surrogate], responses: Sequence[Response], k: in
         return float(np.sum((gap(x) / scale) ** 2))
 
     grid = space_filling(2048, k, seed + 1)
-    grid = grid[feasible(grid)] if feasible(grid).any() else grid
+    allowed = feasible(grid)
+    grid = grid[allowed] if allowed.any() else grid
     mean = np.column_stack([s.mean(grid) for s in surrogates])
     ranked = np.argsort(np.sum(((mean - goal) / scale) ** 2, axis=1)
                         + 1e-3 * np.sum(grid ** 2, axis=1))

@@ -465,8 +465,7 @@ class Campaign:
         count: dict[tuple, int] = {}
 
         def simulate(points: np.ndarray) -> np.ndarray:
-            actual = np.column_stack([f.decode(points[:, j]) for j, f in enumerate(factors)])
-            actual = np.vectorize(lambda v: float(f"{v:.9g}"))(actual)
+            actual = _actual(factors, points)
             batch = self._piles("particle_refinement", actual, params, 1, count)
             out = []
             for point in batch:
@@ -534,9 +533,8 @@ class Campaign:
         runs: list[dict[str, Any]] = []
         stage = "particle_bayes"
 
-        def simulate(points: np.ndarray) -> np.ndarray:
-            actual = np.column_stack([f.decode(points[:, j]) for j, f in enumerate(factors)])
-            actual = np.vectorize(lambda v: float(f"{v:.9g}"))(actual)
+        def simulate(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+            actual = _actual(factors, points)
             first = len(runs)
             tasks = [self._task(stage, "repose", params.model_copy(
                 update=dict(zip(names, map(float, row), strict=True))), ("run", first + i))
@@ -571,8 +569,8 @@ class Campaign:
                             budget=budget, seed=self.config.seed, on_step=step_done)
         except ConfigError as err:  # e.g. too few standing piles for the surrogate
             raise CampaignError(f"particle: {err}") from None
-        found = {n: float(f"{f.decode(v):.9g}") for n, f, v in
-                 zip(names, factors, res.chosen, strict=True)}
+        found = dict(zip(names, map(float, _actual(factors, res.chosen[None, :])[0]),
+                         strict=True))
         params = params.model_copy(update=found)
         a = [r.name for r in responses].index(self._angle_key)
         verification = self._verify(params, responses[a].target, float(res.predicted[a]),
@@ -588,9 +586,7 @@ class Campaign:
             "standard_error_deg": float(res.predicted_std[a]),
             "ci95_deg": [float(res.predicted[a] - res.half_width[a]),
                          float(res.predicted[a] + res.half_width[a])],
-            "target": {"value_deg": t.value, "standard_error_deg": t.standard_error,
-                       "df": t.df if math.isfinite(t.df) else None,
-                       "ci95_deg": list(t.interval())},
+            "target": _target_record(t),
             "rolling_friction_interval": [float(factors[j].decode(v)) for v in ci],
             "rolling_friction_interval_open": [bool(ci[0] <= -0.98), bool(ci[1] >= 0.98)],
             "rule": "the posterior's central 95 % interval of rolling friction, restitution "
@@ -665,10 +661,7 @@ class Campaign:
         return {"predicted_deg": float(iv.mean[0]),
                 "standard_error_deg": float(iv.standard_error[0]),
                 "ci95_deg": [float(iv.low[0]), float(iv.high[0])],
-                "target": {"value_deg": target.value,
-                           "standard_error_deg": target.standard_error,
-                           "df": target.df if math.isfinite(target.df) else None,
-                           "ci95_deg": list(target.interval())},
+                "target": _target_record(target),
                 "rolling_friction_interval": [float(f.decode(lo)), float(f.decode(hi))],
                 "rolling_friction_interval_open": [open_lo, open_hi],
                 "rule": "rolling friction values, restitution and static friction held at "
@@ -802,6 +795,20 @@ class _Pile:
                 **({"reason": "the pile ran out into a layer too low to have a flank in "
                               "some direction (angle 0 there): left out of the fit"}
                    if self.collapsed and leave_out else {})}
+
+
+def _actual(factors: list[Factor], coded) -> np.ndarray:
+    """Coded points (m, k) in actual units, to 9 significant digits: the values a run's
+    digest and results.json carry, the same whichever way a point was computed."""
+    actual = np.column_stack([f.decode(np.asarray(coded)[:, j]) for j, f in enumerate(factors)])
+    return np.vectorize(lambda v: float(f"{v:.9g}"))(actual)
+
+
+def _target_record(target: Target) -> dict[str, Any]:
+    """A bench target as results.json's ``uncertainty.target`` holds it."""
+    return {"value_deg": target.value, "standard_error_deg": target.standard_error,
+            "df": target.df if math.isfinite(target.df) else None,
+            "ci95_deg": list(target.interval())}
 
 
 def _response(result: dict[str, Any], name: str, stage: str) -> float:
