@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from demcal.experiments import repose_angle
+from demcal.experiments.angle import azimuthal_repose_angle
 
 D = 7.1e-3
 
@@ -61,3 +62,25 @@ def test_each_flank_line_gives_its_angle():
     for name, (intercept, slope) in measured.lines.items():
         assert math.degrees(math.atan(-slope)) == pytest.approx(measured.by_direction[name])
         assert 0 < intercept <= measured.height + D
+
+
+@pytest.mark.parametrize("angle", [15.0, 22.5, 30.0, 40.0])
+def test_the_all_azimuth_angle_recovers_the_cone_and_scatters_less(angle):
+    """A cone has one angle at every azimuth: the mean over 36 recovers it as the four
+    directions do (half a degree), and its error from cone to cone (12 noisy cones)
+    is smaller than theirs, the reason to calibrate on it."""
+    four, every = [], []
+    for seed in range(12):
+        p, r = cone(angle, seed=seed)
+        four.append(repose_angle(p, r).mean - angle)
+        every.append(azimuthal_repose_angle(p, r) - angle)
+    assert np.mean(every) == pytest.approx(0.0, abs=0.5)
+    assert np.std(every) < np.std(four)
+
+
+def test_the_all_azimuth_angle_of_four_azimuths_is_the_four_directions():
+    p, r = cone(30.0, seed=6)
+    assert azimuthal_repose_angle(p, r, azimuths=4) == pytest.approx(repose_angle(p, r).mean,
+                                                                     abs=1e-9)
+    with pytest.raises(ValueError, match="at least 4"):
+        azimuthal_repose_angle(p, r, azimuths=3)

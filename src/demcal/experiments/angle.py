@@ -35,6 +35,7 @@ import numpy as np
 
 DIRECTIONS = {"x": (1.0, 0.0), "y": (0.0, 1.0), "-x": (-1.0, 0.0), "-y": (0.0, -1.0)}
 MIN_FLANK_BINS = 3
+AZIMUTHS = 36  # the all-azimuth angle: every 10 degrees
 
 
 @dataclass(frozen=True)
@@ -69,22 +70,50 @@ def repose_angle(position, radius, axis=(0.0, 0.0), plate_z: float = 0.0,
     height = float(top.max())
     rel = pos[:, :2] - np.asarray(axis, dtype=float)
     angles, profiles, lines = {}, {}, {}
-    for name, (ux, uy) in DIRECTIONS.items():
-        r = rel[:, 0] * ux + rel[:, 1] * uy
-        off = -rel[:, 0] * uy + rel[:, 1] * ux
-        pick = (np.abs(off) <= slab) & (r > 0.0)
-        centres, tops = _profile(r[pick], top[pick], width)
-        flank = _flank(tops, height, cap, toe)
-        profiles[name] = (centres, tops, flank)
-        lines[name] = None
-        angles[name] = 0.0
-        if flank.sum() >= MIN_FLANK_BINS:
-            slope, intercept = np.polyfit(centres[flank], tops[flank], 1)
-            lines[name] = (float(intercept), float(slope))
-            angles[name] = math.degrees(math.atan(max(-slope, 0.0)))
+    for name, u in DIRECTIONS.items():
+        angles[name], profiles[name], lines[name] = _direction(rel, top, u, height, slab,
+                                                               width, cap, toe)
     values = np.array(list(angles.values()))
     return ReposeAngle(angles, float(values.mean()), float(values.std(ddof=1)), height,
                        profiles, lines)
+
+
+def azimuthal_repose_angle(position, radius, azimuths: int = AZIMUTHS, axis=(0.0, 0.0),
+                           plate_z: float = 0.0, d: float | None = None) -> float:
+    """The mean of the flank angles of ``azimuths`` equally spaced directions (degrees),
+    each measured as ``repose_angle`` measures x, y, -x and -y, lengths from ``d`` (default
+    the mean sphere diameter; a clump pile: its grains'). A cone has one angle at every
+    azimuth, so the mean estimates the same angle as the four directions, with less
+    scatter from the pile's discreteness; slabs of neighbouring azimuths overlap, so the
+    directions are not independent."""
+    pos = np.asarray(position, dtype=float).reshape(-1, 3)
+    rad = np.broadcast_to(np.asarray(radius, dtype=float), (pos.shape[0],))
+    if pos.shape[0] == 0:
+        raise ValueError("repose_angle: no particles")
+    if azimuths < 4:
+        raise ValueError(f"azimuthal_repose_angle: azimuths {azimuths}; at least 4")
+    d = 2.0 * float(rad.mean()) if d is None else d
+    top = pos[:, 2] + rad - plate_z
+    height = float(top.max())
+    rel = pos[:, :2] - np.asarray(axis, dtype=float)
+    turns = 2.0 * math.pi * np.arange(azimuths) / azimuths
+    return float(np.mean([_direction(rel, top, (math.cos(t), math.sin(t)), height, 1.5 * d,
+                                     d, 0.5 * d, 1.25 * d)[0] for t in turns]))
+
+
+def _direction(rel, top, u, height, slab, width, cap, toe):
+    """One direction's angle (degrees, 0 without a flank), profile and flank line."""
+    ux, uy = u
+    r = rel[:, 0] * ux + rel[:, 1] * uy
+    off = -rel[:, 0] * uy + rel[:, 1] * ux
+    pick = (np.abs(off) <= slab) & (r > 0.0)
+    centres, tops = _profile(r[pick], top[pick], width)
+    flank = _flank(tops, height, cap, toe)
+    if flank.sum() < MIN_FLANK_BINS:
+        return 0.0, (centres, tops, flank), None
+    slope, intercept = np.polyfit(centres[flank], tops[flank], 1)
+    return (math.degrees(math.atan(max(-slope, 0.0))), (centres, tops, flank),
+            (float(intercept), float(slope)))
 
 
 def _profile(r: np.ndarray, top: np.ndarray, width: float) -> tuple[np.ndarray, np.ndarray]:

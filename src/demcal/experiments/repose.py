@@ -15,7 +15,8 @@ acrylic plate, 22.5 degrees on the bench).
 3. Settle: until that kinetic energy per particle falls below ``settle_energy_j``, checked
    every 0.01 s; after ``settle_cap_s`` without that, ``PileNotSettledError`` (carrying the
    positions) rather than a measurement of a moving pile.
-4. Measure: ``demcal.experiments.angle.repose_angle`` from x, y, -x and -y; with
+4. Measure: ``demcal.experiments.angle.repose_angle`` from x, y, -x and -y, and over 36
+   azimuths (``repose_angle_azimuthal_deg``: the same mean, less scatter); with
    ``image_method``, also the photo method on silhouettes seen along y and x
    (``demcal.imaging.render.image_repose_angle``), as ``repose_angle_image_deg``.
 
@@ -36,7 +37,7 @@ from demcal import units
 from demcal.engine.insertion import CylinderRegion, SizeDistribution
 from demcal.engine.triggers import Elapsed, Outcome, PileTop
 from demcal.errors import ConfigError, DemcalError
-from demcal.experiments.angle import repose_angle
+from demcal.experiments.angle import azimuthal_repose_angle, repose_angle
 from demcal.experiments.base import (
     ContactParameters,
     Experiment,
@@ -61,9 +62,10 @@ class PileNotSettledError(DemcalError):
 
 class ReposeConfig(ExperimentConfig):
     """The paper's set-up. The paper states no lift speed; 0.01 m/s by default: at the
-    paper's final parameters it gives 21.8 +- 3.4 degrees over 5 seeds (paper: 22.3
-    simulated, 22.5 on the bench) in under 20 s; slower lifts raise the angle (29 degrees
-    at 0.005 m/s) and cost proportionally more time (docs/validation.md has the sweep)."""
+    paper's final parameters it gives 20.9 degrees over 10 seeds (paper: 22.3 simulated,
+    22.5 on the bench) in under 20 s; slower lifts raise the angle to a quasi-static limit
+    of about 26 degrees from 0.005 m/s down, and cost proportionally more time
+    (docs/benchmarks.md has the sweep)."""
 
     cylinder_diameter_mm: Annotated[float, Field(gt=0, le=1000)] = 40.0
     cylinder_height_mm: Annotated[float, Field(gt=0, le=2000)] = 120.0
@@ -83,7 +85,8 @@ class CylinderLiftReposeTest(Experiment):
     name = "repose"
     engine_loop = "pile"
     Config = ReposeConfig
-    protocol = 2  # 2: settled by the energy that moves the pile (spin about z left out)
+    protocol = 3  # 2: settled by the energy that moves the pile (spin about z left out);
+    # 3: the all-azimuth angle measured too
 
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
         c = self.config
@@ -215,6 +218,7 @@ class CylinderLiftReposeTest(Experiment):
                              cap=0.5 * d, toe=1.25 * d)
         values = {
             "repose_angle_deg": angle.mean, "repose_angle_rad": float(np.radians(angle.mean)),
+            "repose_angle_azimuthal_deg": azimuthal_repose_angle(position, radius, d=d),
             "repose_angle_by_direction_deg": angle.by_direction,
             "repose_angle_std_deg": angle.std,
             "pile_height_mm": angle.height / units.MM,
