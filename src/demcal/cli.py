@@ -274,7 +274,8 @@ def _members_table(material) -> Table:
 # The headline value of each experiment, for the table.
 _HEADLINE = {"drop": ("rebound_height_mm", "restitution"), "slide": ("slide_angle_deg",),
              "roll": ("roll_angle_deg",), "repose": ("repose_angle_deg",
-                                                     "repose_angle_std_deg", "n_filled")}
+                                                     "repose_angle_std_deg",
+                                                     "repose_angle_azimuthal_deg", "n_filled")}
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
@@ -816,6 +817,23 @@ def _print_campaign(results, out: Path) -> None:
         console.print(f"{'surrogate' if bayes else 'model'} at the set: {u.predicted_deg:.2f} "
                       f"deg, 95 % interval {u.ci95_deg[0]:.2f}-{u.ci95_deg[1]:.2f}; B3 "
                       f"consistent with the target: {b3[0]:.4g}-{b3[1]:.4g} ({held})")
+        if u.total_half_width_deg is not None:
+            bound = ("" if u.information_bound_deg is None else
+                     f" (no estimate from these {u.piles} piles could state less than "
+                     f"±{u.information_bound_deg:.2f})")
+            console.print(f"simulated mean at the set ±{u.half_width_deg:.2f} deg{bound}; "
+                          f"with the bench target's uncertainty ±{u.total_half_width_deg:.2f} "
+                          f"deg. {u.target_note}")
+    if results.protocol:
+        console.print(results.protocol["lift_speed_note"])
+    lift = particle.lift_speed if particle else None
+    if lift:
+        for sh in lift.speeds:
+            flag = "[yellow]beyond B3's interval[/yellow]" if sh.beyond_interval else \
+                "within B3's interval"
+            console.print(f"lift at {sh.lift_speed_m_s:g} m/s: angle {sh.shift_deg:+.2f} deg "
+                          f"({sh.shift_ci95_deg[0]:+.2f} to {sh.shift_ci95_deg[1]:+.2f}), B3 "
+                          f"{sh.rolling_friction:.4g}, {flag}")
     if results.posterior:
         post = results.posterior
         console.print("posterior mean ± std (95 % interval): " + "; ".join(

@@ -76,11 +76,15 @@ def test_a_bayes_campaign_writes_its_posterior_and_resumes_to_the_same_answer(
     # away from the runs the surrogate knows less): few draws 2 degrees or more off
     a = angle(*samples.T)
     assert abs(np.mean(a) - 22.5) < 0.5 and np.mean(np.abs(a - 22.5) < 2.0) > 0.9
-    # hardly any draw where piles run flat (the classifier's border is as sharp as the
-    # piles near it show)
-    flat = np.array([r.collapsed for r in particle.runs])
-    assert flat.any(), "the stand-in should have run flat somewhere"
-    assert (samples[:, 2] < FLAT_BELOW).mean() < 0.02
+    # no draw where piles ran flat: the classifier's border is as sharp as the piles near
+    # it show, so a draw below the stand-in's border (B3 0.04) lies in the gap the runs
+    # leave between the highest flat pile and the lowest standing one above it
+    flat = [r.rolling_friction for r in particle.runs if r.collapsed]
+    assert flat, "the stand-in should have run flat somewhere"
+    standing = min(r.rolling_friction for r in particle.runs
+                   if not r.collapsed and r.rolling_friction > max(flat))
+    below = samples[samples[:, 2] < FLAT_BELOW, 2]
+    assert below.size == 0 or (below.min() > max(flat) and standing > FLAT_BELOW)
     assert results.verification.target_deg == 22.5
     # a second invocation reuses every run and reaches the very same answer
     again, _ = _run(tmp_path)
@@ -145,13 +149,14 @@ def test_kill_9_mid_method_resumes_to_the_same_answer(stand_in, tmp_path):
     ('responses = [{name = "pile_height_mm", tolerance = 1.0}]',
      "response pile_height_mm: give its target and tolerance (in mm)"),
     ('responses = [{name = "bulk_density_kg_m3", target = 700.0, tolerance = 5.0}]',
-     "include a repose angle (repose_angle_deg or repose_angle_image_deg)"),
+     "include a repose angle (repose_angle_azimuthal_deg or repose_angle_deg or "
+     "repose_angle_image_deg)"),
     ('responses = [{name = "repose_angle_deg"}, {name = "repose_angle_deg"}]',
      "each response once"),
     ('responses = [{name = "weight"}]', "particle.responses.0.name"),
     ('responses = [{name = "repose_angle_deg", std = 0.5}]', "std and n go together"),
-    ("initial = 70", "budget = 75: the Sobol start (initial = 70) and the verification (10) "
-                     "need 80"),
+    ("initial = 60", "budget = 75: the Sobol start (initial = 60: 75 runs with its twins) and "
+                     "the verification (10) need 85"),
 ])
 def test_bad_bayes_configs_are_clear_errors(tmp_path, extra, message):
     path = tmp_path / "bad.toml"

@@ -66,8 +66,8 @@ def _stand_in_pile(task):
     middle of the default range) and steeper either side, the same in every direction."""
     angle = 28.0 + 1000.0 * (task.params["rolling_friction"] - 0.11) ** 2
     by = {d: angle for d in ("x", "y", "-x", "-y")}
-    return ({"repose_angle_deg": angle, "repose_angle_by_direction_deg": by, "n_filled": 400},
-            0.0, None, {})
+    return ({"repose_angle_deg": angle, "repose_angle_azimuthal_deg": angle,
+             "repose_angle_by_direction_deg": by, "n_filled": 400}, 0.0, None, {})
 
 
 def test_a_ccd_that_does_not_bracket_the_target_is_a_clear_error(tmp_path, monkeypatch):

@@ -175,8 +175,9 @@ def test_where_runs_ran_flat_nothing_is_chosen_and_the_posterior_is_zero():
 
 
 @pytest.mark.parametrize(("kwargs", "message"), [
-    ({"initial": 2}, "initial 2 (3 to budget"),
-    ({"initial": 12, "budget": 10}, "initial 12 (3 to budget 10)"),
+    ({"initial": 2}, "initial 2 (3 or more"),
+    ({"initial": 12, "budget": 10},
+     "initial 12 (3 or more, its 15 start runs within the budget 10)"),
     ({"batch": 0}, "batch 0 (>= 1)"),
 ])
 def test_bad_settings_are_clear_errors(kwargs, message):

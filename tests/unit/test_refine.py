@@ -8,13 +8,14 @@ import pytest
 import statsmodels.api as sm
 from scipy import stats
 
-from demcal.calibration.campaign import verification_summary
+from demcal.calibration.campaign import interval_claims, verification_summary
 from demcal.doe.designs import Factor, central_composite
 from demcal.rsm.model import model_matrix
 from demcal.rsm.refine import (
     STOP_BUDGET,
     STOP_TOLERANCE,
     Target,
+    combined_half_width,
     contour_points,
     factor_interval,
     fit_runs,
@@ -196,3 +197,39 @@ def test_verification_is_a_measurement_of_the_mean():
     assert v["relative_error_of_mean_percent"] == pytest.approx(100 * abs(a.mean() - 22.5)
                                                                 / 22.5)
     assert verification_summary([30.0, 31.0, 30.5], 22.5)["target_in_ci"] is False
+
+
+def test_the_total_interval_adds_the_targets_error_at_welch_satterthwaite_df():
+    """se_fit 0.3 on 20 df, a target of 3 repeats with sd 1.2 (se 0.6928 on 2 df): the
+    Welch-Satterthwaite df (0.09 + 0.48)^2 / (0.09^2 / 20 + 0.48^2 / 2) = 2.79, written out
+    here, and scipy's t quantile there."""
+    target = Target.of([21.3, 22.5, 23.7])
+    se_t = 1.2 / math.sqrt(3)
+    df = (0.3 ** 2 + se_t ** 2) ** 2 / (0.3 ** 4 / 20 + se_t ** 4 / 2)
+    expected = stats.t.ppf(0.975, df) * math.hypot(0.3, se_t)
+    assert combined_half_width(0.3, 20, target) == pytest.approx(expected, rel=1e-12)
+    # an exact target: the fit's own t interval; infinite df: the normal's
+    assert combined_half_width(0.3, 20, Target(22.5)) == pytest.approx(
+        stats.t.ppf(0.975, 20) * 0.3, rel=1e-12)
+    assert combined_half_width(0.3, math.inf, Target(22.5)) == pytest.approx(1.959964 * 0.3,
+                                                                              rel=1e-6)
+
+
+def test_what_a_set_may_claim_beside_its_interval():
+    """The claims of a set: the total interval with the target's error, the information
+    bound 1.96 sigma / sqrt(n), and for a target without repeats what 3 and 10 repeats of
+    the simulated scatter would give (each written out from its definition)."""
+    exact = interval_claims(22.4, 0.3, 20, Target(22.5), 2.5, 100)
+    assert exact["total_half_width_deg"] == pytest.approx(stats.t.ppf(0.975, 20) * 0.3)
+    assert exact["information_bound_deg"] == pytest.approx(1.96 * 2.5 / 10)
+    for n in (3, 10):
+        se_t = 2.5 / math.sqrt(n)
+        df = (0.09 + se_t ** 2) ** 2 / (0.3 ** 4 / 20 + se_t ** 4 / (n - 1))
+        assert exact["bench_repeats"][str(n)] == pytest.approx(
+            stats.t.ppf(0.975, df) * math.hypot(0.3, se_t), rel=1e-9)
+    assert "without the scatter of its repeats" in exact["target_note"]
+    repeats = interval_claims(22.4, 0.3, 20, Target.of([21.3, 22.5, 23.7]), 2.5, 100)
+    assert repeats["bench_repeats"] is None
+    assert repeats["total_ci95_deg"] == pytest.approx(
+        [22.4 - repeats["total_half_width_deg"], 22.4 + repeats["total_half_width_deg"]])
+    assert repeats["total_half_width_deg"] > 3 * exact["total_half_width_deg"]

@@ -22,6 +22,7 @@ others (a white noise term is then exactly the model's).
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
@@ -101,6 +102,21 @@ def space_filling(n: int, k: int, seed: int) -> np.ndarray:
         warnings.simplefilter("ignore", UserWarning)
         unit = qmc.Sobol(k, scramble=True, seed=np.random.default_rng([seed, 0xD0])).random(n)
     return 2.0 * unit - 1.0
+
+
+def start_runs(n: int) -> int:
+    """The runs of a start of ``n`` Sobol points (``initial_design``)."""
+    return n + n // 4
+
+
+def initial_design(n: int, k: int, seed: int) -> np.ndarray:
+    """The start: ``n`` Sobol points, and every fourth of them (``n // 4``) run a second
+    time. Twin runs at one point differ by the scatter alone, so the surrogate's
+    likelihood cannot take noise for signal: on a dozen noisy runs without them, a process
+    that threads every run (scatter near 0) fits best and states intervals far below what
+    the runs can know (the information bound 1.96 sigma / sqrt(n))."""
+    x = space_filling(n, k, seed)
+    return np.vstack([x, x[::4]])
 
 
 def choose(surrogates: Sequence[Surrogate], responses: Sequence[Response], k: int,
@@ -205,13 +221,15 @@ def calibrate(responses: Sequence[Response], k: int,
     feasible (m,)): NaN for a value to leave out of its response's fit, and False for a run
     whose outcome rules its parameters out (a pile that ran flat). Where such runs are more
     likely than not (``Feasible``), no point is chosen and the posterior is zero. Every run counts
-    against ``budget``, the most runs in all, ``initial`` of them the space-filling start.
+    against ``budget``, the most runs in all, ``start_runs(initial)`` of them the start
+    (``initial`` Sobol points, a quarter of them twice: ``initial_design``).
     After each refit, stops when the 95 % interval of every response's predicted mean at the
     chosen point is within its tolerance (``stopped = "tolerance"``) or when the budget is
     spent (``"budget"``).
     """
-    if not 3 <= initial <= budget or batch < 1 or not responses:
-        raise ConfigError(f"bayes: initial {initial} (3 to budget {budget}), batch {batch} "
+    if not 3 <= initial or start_runs(initial) > budget or batch < 1 or not responses:
+        raise ConfigError(f"bayes: initial {initial} (3 or more, its {start_runs(initial)} "
+                          f"start runs within the budget {budget}), batch {batch} "
                           f"(>= 1), responses {len(responses)} (>= 1)")
     from threadpoolctl import threadpool_limits
 
@@ -224,10 +242,10 @@ def calibrate(responses: Sequence[Response], k: int,
 def _calibrate(responses, k, simulate, initial, batch, budget, seed, on_step
                ) -> BayesCalibration:
     tol = np.array([r.tolerance for r in responses])
-    x = space_filling(initial, k, seed)
+    x = initial_design(initial, k, seed)
     y, ok = _checked(simulate(x), len(x), len(responses))
     steps: list[Step] = []
-    sizes = [initial]
+    sizes = [len(x)]
     while True:
         feasible = Feasible(x, ok, seed)
         surrogates = []
@@ -239,8 +257,14 @@ def _calibrate(responses, k, simulate, initial, batch, budget, seed, on_step
                                   "the ranges away from where runs fail")
             surrogates.append(Surrogate.fit(x[use], y[use, j], seed))
         chosen, reached = choose(surrogates, responses, k, feasible, seed)
-        mean, sd = zip(*(s.mean_std(chosen[None, :]) for s in surrogates), strict=True)
+        # the interval the stop rule reads and the campaign states: over the posterior of
+        # the hyperparameters, not at their fitted values (``Surrogate.marginal``)
+        mean, sd = zip(*(s.marginal(chosen[None, :], seed) for s in surrogates), strict=True)
         mean, sd = np.concatenate(mean), np.concatenate(sd)
+        # no estimate of a mean from n runs of scatter sigma has a smaller standard error
+        # than sigma / sqrt(n) (all n at that point); a surrogate below it has taken its
+        # smoothness for data
+        sd = np.maximum(sd, [np.sqrt(s.noise_var / len(s.y)) for s in surrogates])
         half = stats.norm.ppf(0.975) * sd
         steps.append(Step(int(np.all(np.isfinite(y), axis=1).sum()), chosen, mean, half,
                           reached))
@@ -257,7 +281,9 @@ def _calibrate(responses, k, simulate, initial, batch, budget, seed, on_step
         new_y, new_ok = _checked(simulate(points), m, len(responses))
         x, y, ok = np.vstack([x, points]), np.vstack([y, new_y]), np.concatenate([ok, new_ok])
         sizes.append(m)
-    posterior = sample_posterior([s.mean_std for s in surrogates],
+    # each response's mean and spread over the hyperparameters' posterior too (its first
+    # two moments: a Gaussian in place of the mixture)
+    posterior = sample_posterior([functools.partial(s.marginal, seed=seed) for s in surrogates],
                                  [r.target for r in responses], [(-1.0, 1.0)] * k, seed,
                                  allowed=feasible)
     return BayesCalibration(surrogates, chosen, mean, sd, reached, stopped, steps, x, y, ok,

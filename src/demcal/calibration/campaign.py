@@ -30,7 +30,7 @@ import numpy as np
 import tomli_w
 
 import demcal
-from demcal.calibration.config import ANGLES, CampaignConfig
+from demcal.calibration.config import ANGLE_OF, ANGLES, CampaignConfig
 from demcal.calibration.executors import Executor, Task
 from demcal.calibration.results import CampaignResult
 from demcal.calibration.store import RunStore
@@ -49,8 +49,10 @@ from demcal.rsm import Goal, climb_levels, fit_curve, fit_response_surface, opti
 from demcal.rsm.refine import (
     Refinement,
     Target,
+    combined_half_width,
     factor_interval,
     fit_runs,
+    gradient,
     refine,
     solve_target,
 )
@@ -69,7 +71,7 @@ WALL_STAGES = {
     "wall_rolling_friction": ("roll", "wall_rolling_friction", "roll_angle_deg"),
 }
 PARTICLE = ("restitution", "static_friction", "rolling_friction")
-FLANK = ("repose_angle_deg", "repose_angle_image_deg", "pile_height_mm")  # none when flat
+FLANK = (*ANGLES, "pile_height_mm")  # none when flat
 
 
 @dataclass
@@ -104,7 +106,7 @@ class Campaign:
             "complete": False, "material": c.material, "wall_material": c.wall_material,
             "targets": targets, "stages": {}, "executor": self.executor.name,
             "engine": c.engine, "engine_version": self.engine_version,
-            "config": c.model_dump(mode="json"),
+            "config": c.model_dump(mode="json"), "protocol": self._protocol(),
         }
         for stage, (experiment, name, key) in WALL_STAGES.items():
             if stage in c.skip:
@@ -127,6 +129,20 @@ class Campaign:
                  "%.0f s", result.runs.distinct, self.simulations, self.reused,
                  result.runs.wall_time_s)
         return result
+
+    def _protocol(self) -> dict[str, Any]:
+        """The protocol settings the bench must match, and where each came from."""
+        c = self.config
+        speed = self._experiment("repose").config.lift_speed_m_s
+        source = ("bench" if c.targets.repose_lift_speed_m_s is not None else
+                  "experiments" if "lift_speed_m_s" in c.experiments.get("repose", {}) else
+                  "default")
+        note = {"bench": "the bench's lift speed (targets.repose_lift_speed_m_s)",
+                "experiments": "set in experiments.repose; the bench record gives none",
+                "default": "the repose test's default, since the bench record gives none "
+                           "(the paper states none)"}[source]
+        return {"lift_speed_m_s": speed, "lift_speed_source": source,
+                "lift_speed_note": f"The cylinder was lifted at {speed:g} m/s: {note}."}
 
     def _prepare(self) -> tuple[ContactParameters, dict[str, float]]:
         """Everything the chain will need, checked before its first simulation: the engine,
@@ -323,7 +339,9 @@ class Campaign:
         self._seeds_used: set[int] = set()
         self._design_runs: set[str] = set()  # digests of the climb, CCD, refinement
         path = steepest_ascent([(n, *getattr(p, n)) for n in names], p.levels)
-        ascent_piles = self._piles("particle_ascent", path.actual, params, p.piles)
+        self._drawn: dict[str, int] = {}  # piles of their own seed drawn, per stage
+        ascent_piles = self._piles("particle_ascent", path.actual, params, p.piles,
+                                   common=True)
         # a level's angle is the mean of its standing piles: a collapsed pile has no flank
         # to measure (NaN where none stands, and the climb does not pick that level)
         climb = [float(np.mean(standing)) if (standing := [r.angle for r in level
@@ -384,6 +402,12 @@ class Campaign:
         params = params.model_copy(update=found)
         verification = self._verify(params, target, best_point.responses[0])
         uncertainty = self._uncertainty(surface, best_point.coded, target, bounds, factors)
+        uncertainty.update(interval_claims(
+            uncertainty["predicted_deg"], uncertainty["standard_error_deg"],
+            surface.mean_interval(best_point.coded).df, target, verification["std_deg"],
+            sum(1 for r in piles if not r["collapsed"])))
+        lift = self._lift_speed_check(params, verification, gradient(
+            surface.predict, best_point.coded), factors, uncertainty)
         log.info("particle: optimum %s (model %.3f deg); verified %.3f deg (95 %% CI "
                  "%.2f-%.2f), mean relative error %.2f %%", found, best_point.responses[0],
                  verification["mean_deg"], *verification["ci95_deg"],
@@ -403,7 +427,7 @@ class Campaign:
                   "equation_actual": surface.equation(), "optimum": found,
                   "solution_rule": "the point of the target contour nearest the design "
                                    "centre (coded units), as the paper chose",
-                  "uncertainty": uncertainty,
+                  "uncertainty": uncertainty, "lift_speed": lift,
                   "simulations": len(self._design_runs) + len(verification["digests"]),
                   "solutions": [{"actual": sol.actual, "coded": sol.coded.tolist(),
                                  "predicted_deg": sol.responses[0],
@@ -427,11 +451,14 @@ class Campaign:
         return params, report, verification
 
     def _piles(self, stage: str, points, params, replicates: int,
-               count: dict[tuple, int] | None = None):
-        """``replicates`` piles at each actual point (rows of ``points``), every point on the
-        same seeds (common random numbers: the j-th pile of any point has seed j); a point
-        that comes again (centre points, or in ``count``, the piles a point already has)
-        continues with the next seeds. Returns a list of _Pile per point."""
+               count: dict[tuple, int] | None = None, common: bool = False):
+        """``replicates`` piles at each actual point (rows of ``points``). ``common`` (the
+        climb, where only a contrast between levels matters): every point on the same seeds
+        (common random numbers: the j-th pile of any point has seed j; a point that comes
+        again continues with the next seeds); otherwise every pile its own seed, drawn in
+        order within the stage, so that no part of an angle that belongs to its seed
+        shifts the fitted level (docs/physics.md). ``count``: the piles a point already has.
+        Returns a list of _Pile per point."""
         names = list(PARTICLE)
         paper = self.config.particle.method == "paper"
         count = {} if count is None else count
@@ -441,11 +468,15 @@ class Campaign:
             first = count.get(tuple(values.values()), 0)
             count[tuple(values.values())] = first + replicates
             for r in range(first, first + replicates):
-                # the paper: a seed per run, as before; replicated: pile r's seed at any point
-                task = (self._task(stage, "repose", params.model_copy(update=values),
-                                   (i, r - first)) if paper else
-                        self._task(stage, "repose", params.model_copy(update=values),
-                                   ("pile", r), seed_stage="particle"))
+                at = params.model_copy(update=values)
+                if paper:  # the paper: a seed per run
+                    task = self._task(stage, "repose", at, (i, r - first))
+                elif common:
+                    task = self._task(stage, "repose", at, ("pile", r), seed_stage="particle")
+                else:
+                    drawn = self._drawn.get(stage, 0)
+                    self._drawn[stage] = drawn + 1
+                    task = self._task(stage, "repose", at, ("own", drawn))
                 tasks.append(task)
                 where.append((i, r, values))
         results = self._simulate(stage, tasks)
@@ -507,13 +538,68 @@ class Campaign:
                                                   "relative_error_percent"],
                     [[i + 1, a, e] for i, (a, e) in enumerate(zip(verified, rel, strict=True))])
         out = {"target_deg": target.value, **verification_summary(verified, target.value),
+               "angle": self._angle_key,
                "mean_relative_error_percent": float(np.mean(rel)),
                "predicted_deg": predicted, "seeds": [t.seed for t in check],
                "digests": [t.digest for t in check]}
+        others = dict(others or {})
+        if self._angle_key != "repose_angle_deg":  # the four directions, as the paper's tool
+            others.setdefault("repose_angle_deg", target)
         if others:
             out["responses"] = {name: {"target": t.value, **verification_summary(
                 [_response(r, name, "particle_verification") for r in results], t.value)}
                 for name, t in others.items()}
+        return out
+
+    def _lift_speed_check(self, params: ContactParameters, verification: dict[str, Any],
+                          slope_coded, factors: list[Factor], uncertainty: dict[str, Any]
+                          ) -> dict[str, Any] | None:
+        """How far the calibrated rolling friction moves when the lift runs at half and at
+        double its speed: piles there on the verification's seeds (so each speed's shift is
+        a paired difference), the shift of the mean angle with its 95 % t interval, and the
+        rolling friction that would bring the angle back to the target, to first order
+        along the fitted slope d(angle)/d(B3) at the set (the slope's own error left out)."""
+        n = self.config.particle.lift_speed_check_piles
+        base = self._experiment("repose").config
+        if n == 0:
+            return None
+        from scipy import stats
+
+        j = PARTICLE.index("rolling_friction")
+        slope = float(slope_coded[j]) / factors[j].half_range  # degrees per unit B3
+        seeds = verification["seeds"][:n]
+        at_v = np.asarray(verification["replicates_deg"][:n], dtype=float)
+        b3 = params.rolling_friction
+        lo, hi = uncertainty["rolling_friction_interval"]
+        out = {"lift_speed_m_s": base.lift_speed_m_s, "piles": len(seeds),
+               "slope_deg_per_unit": slope, "speeds": [],
+               "rule": "piles at the calibrated set on the verification's seeds at each lift "
+                       "speed; the shift is the paired mean difference from the "
+                       "verification piles, the rolling friction B3 - shift / slope with the "
+                       "slope of the fitted mean at the set"}
+        for factor in (0.5, 2.0):
+            speed = base.lift_speed_m_s * factor
+            stage = f"particle_lift_speed_{factor:g}x"
+            tasks = [self._task(stage, "repose", params, ("verify", r),
+                                seed_stage="particle_verification",
+                                config={"lift_speed_m_s": speed}) for r in range(len(seeds))]
+            if [t.seed for t in tasks] != seeds:  # the verification's own seeds, by key
+                raise CampaignError(f"{stage}: its seeds are not the verification's")
+            angles = np.array([r[self._angle_key] for r in self._simulate(stage, tasks)])
+            diff = angles - at_v
+            shift = float(diff.mean())
+            h = (float(stats.t.ppf(0.975, diff.size - 1) * diff.std(ddof=1)
+                       / math.sqrt(diff.size)) if diff.size > 1 else math.inf)
+            moved = [b3 - (shift + s) / slope for s in (h, -h)] if slope else [math.nan] * 2
+            value = b3 - shift / slope if slope else math.nan
+            out["speeds"].append({
+                "factor": factor, "lift_speed_m_s": speed, "mean_deg": float(angles.mean()),
+                "shift_deg": shift, "shift_ci95_deg": [shift - h, shift + h],
+                "rolling_friction": value,
+                "rolling_friction_ci95": sorted(float(v) for v in moved),
+                "beyond_interval": bool(not lo <= value <= hi)})
+            log.info("particle: lift at %.4g m/s: angle %+.2f deg (95 %% %+.2f to %+.2f), B3 "
+                     "%.4g instead of %.4g", speed, shift, shift - h, shift + h, value, b3)
         return out
 
     def _bayes_stage(self, target: Target, params: ContactParameters):
@@ -592,6 +678,11 @@ class Campaign:
             "rule": "the posterior's central 95 % interval of rolling friction, restitution "
                     "and static friction varying with it; an open end lies within 1 % of "
                     "the range's bound"}
+        uncertainty.update(interval_claims(
+            float(res.predicted[a]), float(res.predicted_std[a]), math.inf, t,
+            verification["std_deg"], int(np.isfinite(res.y[:, a]).sum())))
+        lift = self._lift_speed_check(params, verification, gradient(
+            res.surrogates[a].mean, res.chosen), factors, uncertainty)
         if not res.met:
             log.warning("particle: the simulation budget (%d) is spent before the 95 %% "
                         "interval of the predicted mean reached the tolerance: %s",
@@ -605,7 +696,7 @@ class Campaign:
             "solution_rule": "the point nearest the centre of the ranges (coded units) "
                              "where the surrogate's mean of every response meets its target, "
                              "as the paper chose on its quadratic",
-            "uncertainty": uncertainty,
+            "uncertainty": uncertainty, "lift_speed": lift,
             "simulations": len(self._design_runs) + len(verification["digests"]),
             "bayes": {
                 "initial": p.initial, "batch": batch, "budget": p.simulation_budget,
@@ -676,18 +767,21 @@ class Campaign:
         p = self.config.particle
         if p.method == "bayes":
             return next(r.name for r in p.calibrated_responses() if r.name in ANGLES)
-        return "repose_angle_image_deg" if p.angle_method == "photo" else "repose_angle_deg"
+        return ANGLE_OF[p.angle_method]
 
     # ------------------------------------------------------------------ runs
 
     def _task(self, stage: str, experiment: str, params: ContactParameters, key,
-              seed_stage: str | None = None) -> Task:
+              seed_stage: str | None = None, config: dict[str, Any] | None = None) -> Task:
         """A task with a seed fixed by the campaign seed, the stage (or ``seed_stage``) and
-        ``key``, so a resumed campaign asks for the very same runs."""
+        ``key``, so a resumed campaign asks for the very same runs; ``config``: settings
+        of the experiment changed for this run."""
         entropy = [self.config.seed, *(ord(ch) for ch in (seed_stage or stage)),
                    *(hash_key(k) for k in key)]
         seed = int(np.random.SeedSequence(entropy).generate_state(1)[0])
         exp = self._experiment(experiment)
+        if config:
+            exp = EXPERIMENTS[experiment]({**exp.config.model_dump(), **config})
         used = exp.parameters(params)  # the digest is of what the run will use
         return Task(stage, experiment, exp.config.model_dump(), used.model_dump(), seed,
                     exp.digest(used, seed))
@@ -860,6 +954,41 @@ def verification_summary(angles, target: float, level: float = 0.95) -> dict[str
     else:
         out.update(std_deg=None, standard_error_deg=None, ci95_deg=[mean, mean],
                    target_in_ci=None)
+    return out
+
+
+def interval_claims(predicted: float, se_fit: float, df_fit: float, target: Target,
+                    scatter: float | None, piles: int) -> dict[str, Any]:
+    """What a user may claim of the calibrated set, beside the simulated mean's interval
+    (``se_fit`` on ``df_fit``): the total interval with the bench target's own standard
+    error; the information bound 1.96 sigma / sqrt(n) that no estimate of a mean from n
+    piles of scatter sigma beats; and, for a target given without the scatter of its
+    repeats, what 3 and 10 bench repeats of the simulated piles' scatter would give."""
+    total = float(combined_half_width(se_fit, df_fit, target))
+    out: dict[str, Any] = {
+        "half_width_deg": float(combined_half_width(se_fit, df_fit, Target(predicted))),
+        "total_half_width_deg": total, "total_ci95_deg": [predicted - total, predicted + total],
+        "scatter_deg": scatter, "piles": piles,
+        "information_bound_deg": (None if scatter is None or piles < 1 else
+                                  1.96 * scatter / math.sqrt(piles)),
+        "bench_repeats": None}
+    if target.standard_error > 0:
+        out["target_note"] = (
+            f"The bench target {target.value:.2f}° has a standard error of "
+            f"{target.standard_error:.2f}° (its repeats); the total interval holds it.")
+    elif scatter is None:
+        out["target_note"] = (f"The bench target {target.value:.2f}° is taken as exact: "
+                              "no repeats were given.")
+    else:
+        repeats = {str(n): float(combined_half_width(
+            se_fit, df_fit, Target(target.value, scatter / math.sqrt(n), n - 1.0)))
+            for n in (3, 10)}
+        out["bench_repeats"] = repeats
+        out["target_note"] = (
+            f"The bench target {target.value:.2f}° was given without the scatter of its "
+            "repeats, so its own uncertainty is not in the interval: if a bench pile "
+            f"scatters as the simulated ones do ({scatter:.2f}°), 3 bench repeats would "
+            f"give ±{repeats['3']:.2f}° in all and 10 repeats ±{repeats['10']:.2f}°.")
     return out
 
 

@@ -72,9 +72,13 @@ class WallConfig(_Section):
     verification_replicates: Replicates = 3
 
 
-ANGLES = ("repose_angle_deg", "repose_angle_image_deg")
+ANGLES = ("repose_angle_azimuthal_deg", "repose_angle_deg", "repose_angle_image_deg")
+# the simulated angle of each angle_method
+ANGLE_OF = {"azimuths": "repose_angle_azimuthal_deg", "slab": "repose_angle_deg",
+            "photo": "repose_angle_image_deg"}
 # what the bayes method can calibrate to: a repose test's result and its unit
-RESPONSES = {"repose_angle_deg": "deg", "repose_angle_image_deg": "deg",
+RESPONSES = {"repose_angle_azimuthal_deg": "deg", "repose_angle_deg": "deg",
+             "repose_angle_image_deg": "deg",
              "pile_height_mm": "mm", "bulk_density_kg_m3": "kg/m3"}
 
 
@@ -84,8 +88,8 @@ class Response(_Section):
     angle's default is the campaign's repose target) and ``tolerance``, the stop rule's
     half-width on its mean (an angle's default: ``tolerance_deg``)."""
 
-    name: Literal["repose_angle_deg", "repose_angle_image_deg", "pile_height_mm",
-                  "bulk_density_kg_m3"]
+    name: Literal["repose_angle_azimuthal_deg", "repose_angle_deg", "repose_angle_image_deg",
+                  "pile_height_mm", "bulk_density_kg_m3"]
     target: Annotated[float, Field(gt=0)] | list[Annotated[float, Field(gt=0)]] | None = None
     std: Annotated[float, Field(gt=0)] | None = None
     n: Annotated[int, Field(ge=2)] | None = None
@@ -152,9 +156,15 @@ class ParticleConfig(_Section):
     initial: Annotated[int, Field(ge=4, le=10_000)] = 16
     responses: list[Response] | None = None
     verification_replicates: Replicates | None = None
-    # the simulated angle calibrated to: the slab method (the paper's) or the photo method
-    # on silhouettes, as a bench angle measured from photos is (docs/validation.md)
-    angle_method: Literal["slab", "photo"] = "slab"
+    # piles at half and at double the lift speed, on the verification's seeds: how far the
+    # calibrated rolling friction moves with the one protocol setting the paper leaves open
+    # (default: as many as the verification's; 0: none)
+    lift_speed_piles: Annotated[int, Field(ge=0, le=1000)] | None = None
+    # the simulated angle calibrated to: the slab method over 36 azimuths (the mean of the
+    # paper's four directions, with a fifth less scatter: docs/benchmarks.md), the four
+    # directions alone (the paper's), or the photo method on silhouettes, as a bench angle
+    # measured from photos is (docs/validation.md); every result keeps all it measured
+    angle_method: Literal["azimuths", "slab", "photo"] = "azimuths"
 
     @property
     def piles(self) -> int:
@@ -173,9 +183,7 @@ class ParticleConfig(_Section):
 
     def calibrated_responses(self) -> list[Response]:
         """The bayes method's responses: ``responses``, or the repose angle alone."""
-        angle = ("repose_angle_image_deg" if self.angle_method == "photo"
-                 else "repose_angle_deg")
-        return self.responses or [Response(name=angle)]
+        return self.responses or [Response(name=ANGLE_OF[self.angle_method])]
 
     def tolerance(self, response: Response) -> float:
         return response.tolerance or self.tolerance_deg
@@ -183,6 +191,11 @@ class ParticleConfig(_Section):
     @property
     def verification_piles(self) -> int:
         return self.verification_replicates or (5 if self.method == "paper" else 10)
+
+    @property
+    def lift_speed_check_piles(self) -> int:
+        return self.verification_piles if self.lift_speed_piles is None else \
+            self.lift_speed_piles
 
     def planned(self, factors: int = 3) -> int:
         """Simulations of the climb, the CCD and the verification (before refinement)."""
@@ -206,10 +219,13 @@ class ParticleConfig(_Section):
             if not any(n in ANGLES for n in names):
                 raise ValueError(f"responses {names}: include a repose angle ("
                                  f"{' or '.join(ANGLES)}); the verification measures it")
-            need = self.initial + self.verification_piles
+            from demcal.bayes.sequential import start_runs
+
+            need = start_runs(self.initial) + self.verification_piles
             if need > self.simulation_budget:
                 raise ValueError(f"budget = {self.simulation_budget}: the Sobol start "
-                                 f"(initial = {self.initial}) and the verification "
+                                 f"(initial = {self.initial}: {start_runs(self.initial)} runs "
+                                 "with its twins) and the verification "
                                  f"({self.verification_piles}) need {need}; raise budget or "
                                  "lower initial")
         if self.method == "replicated" and self.planned() > self.simulation_budget:
@@ -233,6 +249,10 @@ class Targets(_Section):
     repose_angle_std_deg: Annotated[float, Field(gt=0)] | None = None
     repose_angle_n: Annotated[int, Field(ge=2)] | None = None
     repose_photos: list[str] | None = None  # side photos of the bench pile, measured instead
+    # the bench's cylinder lift speed: the simulated lift runs at it (the angle moves by
+    # degrees per factor of 2 in speed); not given, the repose test's default runs and the
+    # report says so
+    repose_lift_speed_m_s: Annotated[float, Field(gt=0, le=10)] | None = None
     repose_photo_pile: Literal["auto", "darker", "lighter"] = "auto"
 
     @model_validator(mode="after")
@@ -312,6 +332,12 @@ class CampaignConfig(_Section):
                 if not all(inside(v) for v in ends):
                     raise ValueError(f"{where} from {ends[0]} to {ends[1]}: "
                                      f"{name.replace('_', ' ')} must be {allowed}")
+        given = self.experiments.get("repose", {}).get("lift_speed_m_s")
+        bench = self.targets.repose_lift_speed_m_s
+        if given is not None and bench is not None and given != bench:
+            raise ValueError(f"experiments.repose.lift_speed_m_s = {given} and "
+                             f"targets.repose_lift_speed_m_s = {bench}: the simulated lift "
+                             "runs at the bench's speed; give one of them")
         run_on = ENGINES[self.engine]
         if not run_on.mpi and self.mpi_ranks != 1:
             raise ValueError(f"mpi_ranks = {self.mpi_ranks}: MPI is for engine = 'liggghts'")
@@ -327,6 +353,8 @@ class CampaignConfig(_Section):
         photo = p.angle_method == "photo" or (p.method == "bayes" and any(
             r.name == "repose_angle_image_deg" for r in p.calibrated_responses()))
         extra = {"image_method": True} if name == "repose" and photo else {}
+        if name == "repose" and self.targets.repose_lift_speed_m_s is not None:
+            extra["lift_speed_m_s"] = self.targets.repose_lift_speed_m_s
         run = {"engine": self.engine, **({"mpi_ranks": self.mpi_ranks}
                                           if ENGINES[self.engine].mpi else {})}
         return {"material": self.material, "wall_material": self.wall_material, **run,
@@ -394,6 +422,9 @@ repose_angle_deg = 22.5         # or its repeats: [22.1, 22.9, 22.5], or a mean 
                                  # repose_angle_std_deg = 0.6 and repose_angle_n = 3
 # repose_photos = ["front.jpg", "side.jpg"]   # instead: measured from the bench photos
 #                                               (demcal measure shows what it sees)
+repose_lift_speed_m_s = 0.01    # the bench cylinder's lift speed: the simulated lift
+                                 # runs at it (the angle moves by ~5 deg per factor of 2);
+                                 # say what your bench did
 
 [wall]                           # particle-wall sweeps (paper Tables 1-3)
 restitution = {start = 0.40, stop = 0.60, step = 0.05, replicates = 3}
@@ -402,7 +433,7 @@ rolling_friction = {start = 0.02, stop = 0.07, step = 0.01, replicates = 3}
 verification_replicates = 3
 
 [particle]                       # particle-particle: climb, CCD, optimum (Tables 4-8)
-method = "replicated"            # the mean pile: replicates on common seeds, refinement;
+method = "replicated"            # the mean pile: replicates, each its own seed, refinement;
                                  # or "paper": one pile a point, exactly the paper's chain;
                                  # or "bayes": a Gaussian-process surrogate, sequential
                                  # batches, the posterior of B1, B2, B3 (half the runs)
@@ -421,11 +452,13 @@ tolerance_deg = 0.5              # refinement stops at this 95 % half-width of t
 #              {name = "bulk_density_kg_m3", target = 640.0, tolerance = 5.0}]
 #              # pile_height_mm, repose_angle_image_deg; target: a value, its repeats,
 #              # or a mean with std and n
-angle_method = "slab"            # or "photo": silhouettes measured like bench photos
+angle_method = "azimuths"        # the slab angle over 36 azimuths; "slab": the paper's 4
+                                 # directions; "photo": silhouettes as bench photos are
 # verification_replicates = 10   # fresh piles at the calibrated set (paper method: 5)
+# lift_speed_piles = 10          # piles at half and double the lift speed (0: none)
 
 [experiments]                    # settings of each virtual bench test
-repose = {lift_speed_m_s = 0.01}
+# repose = {rolling_model = "standard"}
 # slide = {tilt_rate_deg_s = 1.0}
 
 [executor]

@@ -155,12 +155,48 @@ class PosteriorSummary(_Part):
 
 
 class Uncertainty(_Part):
+    """How well the set is known. ``ci95_deg``: the simulated mean at the set (what demcal
+    controls); ``total_ci95_deg``: with the bench target's standard error too (what the
+    user may claim); ``information_bound_deg``: 1.96 sigma / sqrt(piles), the least
+    half-width any estimate from these piles could state; ``bench_repeats``: for a target
+    without repeats, the total half-width 3 and 10 bench repeats of the simulated scatter
+    would give."""
+
     predicted_deg: float
     standard_error_deg: float
     ci95_deg: list[float]
     target: TargetValue
     rolling_friction_interval: list[float]
     rolling_friction_interval_open: list[bool]
+    rule: str
+    half_width_deg: float | None = None
+    total_half_width_deg: float | None = None
+    total_ci95_deg: list[float] | None = None
+    scatter_deg: float | None = None
+    piles: int | None = None
+    information_bound_deg: float | None = None
+    bench_repeats: dict[str, float] | None = None
+    target_note: str = ""
+
+
+class LiftSpeedShift(_Part):
+    factor: float
+    lift_speed_m_s: float
+    mean_deg: float
+    shift_deg: float
+    shift_ci95_deg: list[float]
+    rolling_friction: float
+    rolling_friction_ci95: list[float]
+    beyond_interval: bool
+
+
+class LiftSpeedCheck(_Part):
+    """The calibrated rolling friction at half and at double the lift speed."""
+
+    lift_speed_m_s: float
+    piles: int
+    slope_deg_per_unit: float
+    speeds: list[LiftSpeedShift]
     rule: str
 
 
@@ -210,6 +246,7 @@ class ParticleStage(_Part):
     optimum: dict[str, float] | None = None
     solution_rule: str = ""
     uncertainty: Uncertainty | None = None
+    lift_speed: LiftSpeedCheck | None = None
     simulations: int | None = None  # distinct repose runs the stage rests on
     solutions: list[Solution] = []
     refinement: Refinement | None = None
@@ -227,6 +264,7 @@ class Verification(_Part):
     standard_error_deg: float | None
     ci95_deg: list[float]
     target_in_ci: bool | None
+    angle: str = "repose_angle_deg"  # the simulated angle verified (the one calibrated to)
     mean_relative_error_percent: float
     responses: dict[str, dict[str, Any]] | None = None  # bayes: each further response
     predicted_deg: float
@@ -270,6 +308,7 @@ class CampaignResult(_Part):
     particle_particle: PairValues
     verification: Verification | None = None
     posterior: PosteriorSummary | None = None
+    protocol: dict[str, Any] | None = None  # settings the bench must match, and their source
     runs: RunCounts
 
     @model_validator(mode="before")

@@ -46,6 +46,7 @@ def build_report(out: str | Path) -> Path:
     page = Page(data.out, f"DEM calibration of {name}")
     _header(page, data)
     _parameters(page, data)
+    _claims(page, data)
     _material(page, data)
     for stage in WALL:
         _wall_stage(page, data, stage)
@@ -122,6 +123,42 @@ def _parameters(page: Page, data: CampaignData) -> None:
               "Where demcal's values differ from the paper's, docs/validation.md says why "
               "(e.g. the paper's 59.93 mm rebound is e = 0.490 by its own Eq 7, not 0.474; "
               "B1-B3 are only as sharp as the 2-3° scatter of single simulated piles).")
+
+
+def _claims(page: Page, data: CampaignData) -> None:
+    """How well the calibrated set is known, and what it assumed, on the first screen."""
+    particle = data.stage("particle")
+    protocol = data.results.protocol
+    if protocol:
+        page.text(html.escape(protocol["lift_speed_note"])
+                  + " The simulated angle moves by degrees per factor of 2 in lift speed "
+                  "(docs/validation.md): the set holds for a bench lifted at this speed.")
+    u = None if particle is None else particle.uncertainty
+    if u is None or u.total_ci95_deg is None:
+        return
+    lo, hi = u.ci95_deg
+    text = (f"<b>The simulated mean angle at the set: {u.predicted_deg:.2f}° ± "
+            f"{(hi - lo) / 2:.2f}°</b> (95 %, what the simulations pin); <b>with the bench "
+            f"target's own uncertainty: ± {u.total_half_width_deg:.2f}°</b> (what the set "
+            "may claim). ")
+    if u.information_bound_deg is not None:
+        text += (f"No estimate from these {u.piles} piles (one pile scatters by "
+                 f"{u.scatter_deg:.2f}°) could state less than ± "
+                 f"{u.information_bound_deg:.2f}°. ")
+    page.text(text + html.escape(u.target_note))
+    lift = particle.lift_speed
+    if lift is not None:
+        parts = [f"at {s.factor:g}× ({s.lift_speed_m_s:g} m/s) the angle moves by "
+                 f"{s.shift_deg:+.2f}° ({s.shift_ci95_deg[0]:+.2f} to "
+                 f"{s.shift_ci95_deg[1]:+.2f}°) and B3 would be {s.rolling_friction:.4g}"
+                 for s in lift.speeds]
+        beyond = [s for s in lift.speeds if s.beyond_interval]
+        lo_b3, hi_b3 = u.rolling_friction_interval
+        page.text(("<b>The lift speed moves the calibrated B3 beyond its interval "
+                   f"({lo_b3:.4g}-{hi_b3:.4g}):</b> " if beyond else
+                   f"The lift speed moves B3 within its interval ({lo_b3:.4g}-{hi_b3:.4g}): ")
+                  + "; ".join(parts) + f" ({lift.piles} piles at each speed, on the "
+                  "verification's seeds).", "warning" if beyond else None)
 
 
 def _material(page: Page, data: CampaignData) -> None:

@@ -24,6 +24,7 @@ figure { margin: 1em 0; } figcaption { font-size: .88em; color: #555; }
 img { max-width: 100%; }
 .note { background: #fff8e1; border-left: 4px solid #f0ad4e; padding: .4em .8em; }
 .pending { background: #f4f4f4; border-left: 4px solid #999; padding: .4em .8em; }
+.warning { background: #fff4e0; border-left: 4px solid #d98200; padding: .4em .8em; }
 code { background: #f4f4f4; padding: 0 .2em; }
 """
 

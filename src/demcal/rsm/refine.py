@@ -125,7 +125,7 @@ def contour_points(surface: ResponseSurface, x0, target: float, bounds, radius: 
     x0 = np.asarray(x0, dtype=float)
     box = np.asarray(bounds, dtype=float)
     k = x0.size
-    g = _gradient(surface, x0)
+    g = gradient(surface.predict, x0)
     if not np.any(g):
         return x0[None, :]
     # orthonormal tangent directions: the null space of the gradient
@@ -135,7 +135,7 @@ def contour_points(surface: ResponseSurface, x0, target: float, bounds, radius: 
         for sign in (1.0, -1.0):
             x = np.clip(x0 + sign * radius * t, box[:, 0], box[:, 1])
             for _ in range(20):
-                gx = _gradient(surface, x)
+                gx = gradient(surface.predict, x)
                 r = float(surface.predict(x[None, :])[0]) - target
                 if abs(r) < 1e-10 or not np.any(gx):
                     break
@@ -144,11 +144,12 @@ def contour_points(surface: ResponseSurface, x0, target: float, bounds, radius: 
     return np.array(out)
 
 
-def _gradient(surface: ResponseSurface, x, h: float = 1e-6) -> np.ndarray:
+def gradient(predict, x, h: float = 1e-6) -> np.ndarray:
+    """The central-difference gradient of ``predict`` (points (m, k) -> (m,)) at ``x``."""
+    x = np.asarray(x, dtype=float)
     e = np.eye(x.size) * h
-    return np.array([(surface.predict((x + e[j])[None, :])[0]
-                      - surface.predict((x - e[j])[None, :])[0]) / (2 * h)
-                     for j in range(x.size)])
+    return np.array([(predict((x + e[j])[None, :])[0] - predict((x - e[j])[None, :])[0])
+                     / (2 * h) for j in range(x.size)])
 
 
 def pick_batch(surface: ResponseSurface, objective, candidates, m: int) -> np.ndarray:
@@ -218,6 +219,24 @@ def refine(factors: tuple[Factor, ...], coded, response, target: float,
     return Refinement(surface, sol, half, stopped, tolerance, steps, x[n0:], y[n0:])
 
 
+def combined_half_width(se_fit, df_fit: float, target: Target, level: float = 0.95):
+    """The half-width of the ``level`` interval of a predicted mean (standard error
+    ``se_fit`` on ``df_fit`` degrees of freedom) against a bench ``target`` with its own
+    standard error: t_q sqrt(se_fit^2 + se_t^2), t_q at the Welch-Satterthwaite degrees of
+    freedom of the two (infinite df: a normal quantile)."""
+    se_fit = np.asarray(se_fit, dtype=float)
+    se_t = target.standard_error
+    se = np.sqrt(se_fit ** 2 + se_t ** 2)
+    if se_t == 0:
+        df = np.full_like(se, df_fit)
+    else:
+        parts = ((se_fit ** 4 / df_fit if math.isfinite(df_fit) else 0.0)
+                 + (se_t ** 4 / target.df if math.isfinite(target.df) else 0.0))
+        with np.errstate(divide="ignore"):
+            df = np.where(parts > 0, se ** 4 / np.maximum(parts, 1e-300), np.inf)
+    return stats.t.ppf(0.5 + level / 2, df) * se
+
+
 def factor_interval(surface: ResponseSurface, point, j: int, target: Target, bounds,
                     level: float = 0.95, grid: int = 4001) -> tuple[float, float, bool, bool]:
     """The coded range of factor ``j`` (the others held at ``point``) containing
@@ -231,12 +250,8 @@ def factor_interval(surface: ResponseSurface, point, j: int, target: Target, bou
     pts = np.repeat(point[None, :], grid, axis=0)
     pts[:, j] = values
     iv = surface.mean_interval(pts, level)
-    se_fit, se_t = iv.standard_error, target.standard_error
-    se = np.sqrt(se_fit ** 2 + se_t ** 2)
-    df = iv.df if se_t == 0 else se ** 4 / (se_fit ** 4 / iv.df + (
-        se_t ** 4 / target.df if math.isfinite(target.df) else 0.0))
-    tq = stats.t.ppf(0.5 + level / 2, df)
-    ok = np.abs(iv.mean - target.value) <= tq * se
+    ok = np.abs(iv.mean - target.value) <= combined_half_width(iv.standard_error, iv.df,
+                                                               target, level)
     i = int(np.argmin(np.abs(values - point[j])))
     if not ok[i]:
         return float(point[j]), float(point[j]), False, False
