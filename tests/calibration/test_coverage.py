@@ -5,6 +5,7 @@ of a dozen campaigns, and an interval that leaves the seed effect out (every pil
 same few seeds) does not."""
 
 import functools
+import math
 
 import pytest
 
@@ -77,3 +78,38 @@ def test_an_interval_that_leaves_the_seed_effect_out_fails(
     # the same bar as above, missed: a shared shift of 1.26 degrees against a half-width
     # of about 0.6 covers about half the time
     assert sum(covered) < 10, covered
+
+
+def test_the_lift_speed_check_finds_how_far_b3_moves(monkeypatch, tmp_path):
+    """A stand-in whose angle rises by 7 degrees at each halving of the lift speed (the same
+    scatter at every speed of one seed, 0.2 degrees): at half the speed the angle moves by
+    +7.0 and the calibrated B3 by -7 / 60 (the stand-in's slope, 60 degrees per unit B3),
+    at double by -7.0 and +7 / 60, to within the fitted slope's error (5 %: some 50 piles
+    of 0.2 degrees pin the quadratic's slope to about 2 %); the report's first screen
+    names the assumed speed and says that B3 leaves its interval."""
+    def pile(task):
+        result = seeded_pile(task, rho=0.0, sd=0.2)
+        shift = -7.0 * math.log2(task.config["lift_speed_m_s"] / 0.01)
+        for key in ("repose_angle_deg", "repose_angle_azimuthal_deg"):
+            result[0][key] += shift
+        return result
+
+    monkeypatch.setattr(ex, "run_task", pile)
+    monkeypatch.setattr(Campaign, "_warm_up", lambda self: None)
+    config = CampaignConfig.model_validate({
+        "skip": ["wall_restitution", "wall_static_friction", "wall_rolling_friction"],
+        "targets": {"repose_angle_deg": 22.5},
+        "particle": {**PARTICLE["replicated"], "lift_speed_piles": 3,
+                     "verification_replicates": 3}})
+    r = Campaign(config, tmp_path / "out", make_executor("serial")).run()
+    lift = r.stages.particle.lift_speed
+    b3 = r.particle_particle.rolling_friction
+    assert r.protocol["lift_speed_m_s"] == 0.01 and r.protocol["lift_speed_source"] == "default"
+    for sh, sign in zip(lift.speeds, (1, -1), strict=True):
+        assert sh.shift_deg == pytest.approx(7.0 * sign, abs=1e-9)
+        assert sh.rolling_friction - b3 == pytest.approx(-sign * 7.0 / 60.0, rel=0.05)
+        assert sh.beyond_interval
+    from demcal.report import build_report
+
+    text = build_report(tmp_path / "out").read_text()
+    assert "lifted at 0.01 m/s" in text and "moves the calibrated B3 beyond its interval" in text
