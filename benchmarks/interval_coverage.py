@@ -17,7 +17,8 @@ bound 1.96 sigma / sqrt(n) at the stage's piles, and the rms error of the set's 
 
 Usage: ``python benchmarks/interval_coverage.py [--reps 200] [--rho 0.2] [--workers 2]
 [--rows replicated:default replicated:quick bayes:default bayes:quick]
-[--log bench-out/coverage.jsonl]``; a rerun with the same log continues where it stopped.
+[--log FILE]``: each campaign's outcome is appended to ``--log`` (by default the tracked
+``benchmarks/results/coverage.jsonl``), and a rerun continues where it stopped.
 """
 
 from __future__ import annotations
@@ -116,7 +117,8 @@ def main() -> None:
     ap.add_argument("--reps", type=int, default=200)
     ap.add_argument("--rho", type=float, default=RHO)
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--log", type=Path, default=Path("bench-out/coverage.jsonl"),
+    ap.add_argument("--log", type=Path,
+                    default=Path(__file__).parent / "results" / "coverage.jsonl",
                     help="each campaign's outcome, one line each: a rerun continues")
     ap.add_argument("--rows", nargs="+", default=["replicated:default", "replicated:quick",
                                                   "bayes:default", "bayes:quick"])

@@ -35,6 +35,7 @@ repose = {{cylinder_height_mm = 40.0, lift_speed_m_s = 0.05}}
 TINY_TARGET = 28.0
 WALL_RUNS = 4 + 1 + 4 + 1 + 4 * 2 + 1  # sweeps and verifications of the wall stages
 PARTICLE_BUDGET = 30
+LIFT_RUNS = 2 * 2  # the verification's 2 seeds at half and at double the lift speed
 
 
 def tiny_config(tmp_path, wall_only=True) -> Path:

@@ -27,6 +27,7 @@ from demcal.io.tables import read_toml
 from demcal.materials import Interaction
 from demcal.materials.records import data_dir
 from tests.campaign_cases import (
+    LIFT_RUNS,
     PARTICLE_BUDGET,
     TINY,
     TINY_TARGET,
@@ -67,9 +68,10 @@ def test_whole_chain_end_to_end_and_resumed(tiny_chain, tmp_path):
     # the particle stage keeps to its budget (30), verification included
     assert particle["simulations"] == PARTICLE_BUDGET
     runs = results["runs"]
-    assert runs["simulated"] == runs["distinct"] == len(_rows(out)) == WALL_RUNS + PARTICLE_BUDGET
+    assert runs["simulated"] == runs["distinct"] == len(_rows(out)) == \
+        WALL_RUNS + PARTICLE_BUDGET + LIFT_RUNS
     assert runs["wall_time_s"] > 0
-    _common_seeds_and_fresh_verification(particle, v)
+    _seeds(out, particle, v)
     # collapsed piles are left out of the fit, each with its reason
     excluded = particle["excluded"]
     assert excluded and all(r["collapsed"] and "left out" in r["reason"] for r in excluded)
@@ -109,19 +111,24 @@ def test_whole_chain_end_to_end_and_resumed(tiny_chain, tmp_path):
     # every repose run kept its final pile, for the report
     repose = [d for d, in sqlite3.connect(out / "runs.sqlite").execute(
         "SELECT digest FROM runs WHERE experiment = 'repose'")]
-    assert len(repose) == PARTICLE_BUDGET
+    assert len(repose) == PARTICLE_BUDGET + LIFT_RUNS
     assert all((out / "arrays" / f"{d}.npz").is_file() for d in repose)
 
 
-def _common_seeds_and_fresh_verification(particle: dict, verification: dict) -> None:
-    """Pile j has one seed at every design point; the verification seeds are none of them."""
-    seeds: dict[int, set] = {}
-    for r in particle["runs"]:
-        seeds.setdefault(r["replicate"], set()).add(r["seed"])
-    assert all(len(s) == 1 for s in seeds.values()) and len(seeds) >= 2
-    design = set().union(*seeds.values())
+def _seeds(out, particle: dict, verification: dict) -> None:
+    """The climb's piles on common seeds (one pile a level here: one seed for all five);
+    every other design pile has a seed of its own; the verification's seeds are none of
+    them, and the lift-speed check reruns the verification's."""
+    climb = [s for s, in sqlite3.connect(out / "runs.sqlite").execute(
+        "SELECT seed FROM runs WHERE stage = 'particle_ascent'")]
+    assert len(climb) == 5 and len(set(climb)) == 1
+    own = [r["seed"] for r in particle["runs"]]
+    assert len(own) >= 10 and len(set(own)) == len(own)
+    design = set(own) | set(climb)
     assert len(verification["seeds"]) == len(set(verification["seeds"])) == 2
     assert not design & set(verification["seeds"])
+    lift = particle["lift_speed"]
+    assert lift["piles"] == 2 and [s["factor"] for s in lift["speeds"]] == [0.5, 2.0]
 
 
 def test_the_paper_method_is_the_single_run_chain(tmp_path):
@@ -137,7 +144,7 @@ def test_the_paper_method_is_the_single_run_chain(tmp_path):
     results = run_campaign(path, tmp_path / "out")
     particle = results.stages.particle
     assert particle.method == "paper" and particle.refinement is None
-    assert results.runs.simulated == WALL_RUNS + 5 + 16 + 2
+    assert results.runs.simulated == WALL_RUNS + 5 + 16 + 2 + LIFT_RUNS
     runs = particle.runs
     assert len(runs) == 16 and len({r.seed for r in runs}) == 16
     path.write_text('[particle]\nmethod = "paper"\nreplicates = 3\n')

@@ -404,7 +404,8 @@ class Campaign:
         uncertainty = self._uncertainty(surface, best_point.coded, target, bounds, factors)
         uncertainty.update(interval_claims(
             uncertainty["predicted_deg"], uncertainty["standard_error_deg"],
-            surface.mean_interval(best_point.coded).df, target, verification["std_deg"],
+            surface.mean_interval(best_point.coded).df, target,
+            surface.anova.fit["std_dev"],  # one pile's scatter: the fit's root mean square
             sum(1 for r in piles if not r["collapsed"])))
         lift = self._lift_speed_check(params, verification, gradient(
             surface.predict, best_point.coded), factors, uncertainty)
@@ -684,7 +685,7 @@ class Campaign:
                     "the range's bound"}
         uncertainty.update(interval_claims(
             float(res.predicted[a]), float(res.predicted_std[a]), math.inf, t,
-            verification["std_deg"], int(np.isfinite(res.y[:, a]).sum())))
+            float(np.sqrt(res.surrogates[a].noise_var)), int(np.isfinite(res.y[:, a]).sum())))
         lift = self._lift_speed_check(params, verification, gradient(
             res.surrogates[a].mean, res.chosen), factors, uncertainty)
         if not res.met:
@@ -967,7 +968,9 @@ def interval_claims(predicted: float, se_fit: float, df_fit: float, target: Targ
     (``se_fit`` on ``df_fit``): the total interval with the bench target's own standard
     error; the information bound 1.96 sigma / sqrt(n) that no estimate of a mean from n
     piles of scatter sigma beats; and, for a target given without the scatter of its
-    repeats, what 3 and 10 bench repeats of the simulated piles' scatter would give."""
+    repeats, what 3 and 10 bench repeats of the simulated piles' scatter would give.
+    ``scatter``: one pile's standard deviation as the design measured it (the quadratic's
+    root mean square error, or the surrogate's noise term)."""
     total = float(combined_half_width(se_fit, df_fit, target))
     out: dict[str, Any] = {
         "half_width_deg": float(combined_half_width(se_fit, df_fit, Target(predicted))),
