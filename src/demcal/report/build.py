@@ -132,7 +132,7 @@ def _claims(page: Page, data: CampaignData) -> None:
     if protocol:
         page.text(html.escape(protocol["lift_speed_note"])
                   + " The simulated angle moves by degrees per factor of 2 in lift speed "
-                  "(docs/validation.md): the set holds for a bench lifted at this speed.")
+                  "(docs/benchmarks.md): the set holds for a bench lifted at this speed.")
     u = None if particle is None else particle.uncertainty
     if u is None or u.total_ci95_deg is None:
         return
