@@ -258,7 +258,7 @@ def test_cli_init_writes_a_valid_template_and_bad_config_exits_2(tmp_path):
     template = tmp_path / "mine.toml"
     assert runner.invoke(app, ["calibrate", "--init", str(template)]).exit_code == 0
     assert load_campaign(template) == CampaignConfig(
-        targets={"repose_angle_deg": 22.5}, experiments={"repose": {"lift_speed_m_s": 0.01}})
+        targets={"repose_angle_deg": 22.5, "repose_lift_speed_m_s": 0.01})
     bad = tmp_path / "bad.toml"
     bad.write_text("seed = -1\n")
     result = runner.invoke(app, ["calibrate", str(bad), "--out", str(tmp_path / "o")])
