@@ -41,7 +41,7 @@ LOCAL_POINTS = 64  # candidates about the chosen point, within LOCAL_RADIUS (cod
 LOCAL_RADIUS = 0.15
 # the chosen point's share of the criterion, the band having the rest: on a noisy stand-in
 # (benchmarks/bayes_standin.py) 0.95 rather than 0.5 narrows the stated interval at the
-# chosen set from +-0.85 to +-0.73 deg, and it covers the truth more often (docs/benchmarks.md)
+# chosen set from +-0.85 to +-0.73 deg, and it covers the truth more often (docs/physics.md)
 CHOSEN_WEIGHT = 0.95
 
 

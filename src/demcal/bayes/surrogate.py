@@ -111,8 +111,9 @@ class Surrogate:
         sampled by a random-walk Metropolis chain of ``CHAIN`` steps from the
         maximum-likelihood point, its step adapted toward a 30 % acceptance over the first
         third, then every 20th state."""
-        if getattr(self, "_draws", None) is not None:
-            return self._draws
+        cache = self.__dict__.setdefault("_draws", {})  # per seed: a chain per fit
+        if seed in cache:
+            return cache[seed]
         likelihood = _Likelihood(self.gp)
         bounds = self.gp.kernel_.bounds
         rng = np.random.default_rng([seed, 0xC4A1])
@@ -132,8 +133,8 @@ class Surrogate:
                 accepted = 0
             elif i >= CHAIN // 3 and i % 20 == 0:
                 draws.append(here.copy())
-        self._draws = np.array(draws)
-        return self._draws
+        cache[seed] = np.array(draws)
+        return cache[seed]
 
     def describe(self) -> dict:
         return {"kernel": str(self.gp.kernel_), "length_scales_coded": self.length_scales
