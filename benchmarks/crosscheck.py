@@ -6,15 +6,21 @@ it (epsd, cdt) and the paper's standard law on the built-in engine beside them. 
 markdown table: value on each engine, the difference, wall time on each.
 Usage: ``python benchmarks/crosscheck.py [--part drop|slide|roll|repose|steps|all]
 [--seeds 3] [--ranks 1]``; ``--part seeds --roll epsd --first 8 --seeds 5`` prints the
-repose angle per seed on both engines (seeds ``first`` … of those spawned from 0).
+repose angle per seed on both engines (seeds ``first`` … of those spawned from 0);
+``--repose-piles 24 [--roll epsd]`` the repose angle at the paper's parameters as a
+measurement: the mean of that many piles on each engine (the same seeds), each with its
+95 % t interval, and their difference with its Welch and paired intervals.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import time
+from pathlib import Path
 
 import numpy as np
+from scipy import stats
 
 from demcal.experiments import (
     ContactParameters,
@@ -74,6 +80,46 @@ def per_seed(roll: str, first: int, count: int) -> None:
               f"{out[1]['n_filled']} |", flush=True)
 
 
+def _t_half(values) -> float:
+    v = np.asarray(values, dtype=float)
+    return float(stats.t.ppf(0.975, v.size - 1) * v.std(ddof=1) / np.sqrt(v.size))
+
+
+def repose_power(roll: str, piles: int, log: Path) -> None:
+    """``piles`` repose piles at the paper's set on both engines, the same seeds; every
+    pile kept in ``log`` (JSON, rewritten after each pile: a rerun continues)."""
+    done = json.loads(log.read_text()) if log.exists() else {}
+    seeds = replicate_seeds(0, piles)
+    for engine in ("builtin", "liggghts"):
+        rows = done.setdefault(engine, {})
+        for s in seeds:
+            if str(s) in rows:
+                continue
+            t0 = time.perf_counter()
+            v = CylinderLiftReposeTest(engine=engine, rolling_model=roll).run(PAPER, s).values
+            rows[str(s)] = {"four": v["repose_angle_deg"],
+                            "azimuths": v["repose_angle_azimuthal_deg"],
+                            "beans": v["n_filled"], "s": time.perf_counter() - t0}
+            log.write_text(json.dumps(done, indent=1))
+    print("| angle | rolling law | piles | demcal ° (95 %) | LIGGGHTS ° (95 %) | "
+          "LIGGGHTS − demcal ° (Welch 95 %) | paired (95 %) | within the combined "
+          "interval | s per pile demcal / LIGGGHTS |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    for key, name in (("azimuths", "all-azimuth"), ("four", "4-flank")):
+        a = np.array([done["builtin"][str(s)][key] for s in seeds])
+        b = np.array([done["liggghts"][str(s)][key] for s in seeds])
+        welch = stats.ttest_ind(b, a, equal_var=False).confidence_interval(0.95)
+        paired = stats.ttest_rel(b, a).confidence_interval(0.95)
+        diff = b.mean() - a.mean()
+        combined = np.hypot(_t_half(a), _t_half(b))
+        secs = [np.mean([done[e][str(s)]["s"] for s in seeds]) for e in ("builtin", "liggghts")]
+        print(f"| {name} | {roll} | {a.size} | {a.mean():.2f} ± {_t_half(a):.2f} | "
+              f"{b.mean():.2f} ± {_t_half(b):.2f} | {diff:+.2f} ({welch.low:+.2f} to "
+              f"{welch.high:+.2f}) | {paired.low:+.2f} to {paired.high:+.2f} | "
+              f"{'yes' if abs(diff) <= combined else 'no'} (±{combined:.2f}) | "
+              f"{secs[0]:.0f} / {secs[1]:.0f} |", flush=True)
+
+
 def header():
     print("| test | rolling law | demcal | LIGGGHTS | LIGGGHTS − demcal | demcal s | "
           "LIGGGHTS s |")
@@ -88,7 +134,15 @@ def main() -> None:
     ap.add_argument("--roll", default="epsd")
     ap.add_argument("--seeds", type=int, default=3)
     ap.add_argument("--ranks", type=int, default=1)
+    ap.add_argument("--repose-piles", type=int, default=0)
+    ap.add_argument("--log", type=Path, default=Path("bench-out/crosscheck_repose.json"))
     a = ap.parse_args()
+    if a.repose_piles:
+        if a.repose_piles < 2:
+            ap.error(f"--repose-piles {a.repose_piles}: at least 2 (an interval needs them)")
+        a.log.parent.mkdir(parents=True, exist_ok=True)
+        repose_power(a.roll, a.repose_piles, a.log)
+        return
     parts = set(a.part or ["all"])
     if "seeds" in parts:
         per_seed(a.roll, a.first, a.seeds)

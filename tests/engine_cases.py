@@ -75,3 +75,17 @@ def random_cluster(side=4, seed=1):
     return ParticleState.spheres(pos, radius, SOY.density,
                                  velocity=rng.normal(0, 0.05, (n, 3)),
                                  angular_velocity=rng.normal(0, 5, (n, 3)))
+
+
+def run_counting_rebuilds(sim, steps):
+    """Run ``steps`` steps one at a time; how many list rebuilds they made (a rebuild writes
+    the spare pair and wall books, which then become the books: their arrays change)."""
+    def books():
+        return sim._pairs.book.nbr.ctypes.data, sim._wall_books.book.elem.ctypes.data
+
+    count = 0
+    for _ in range(steps):
+        before = books()
+        sim.run(1)
+        count += books() != before
+    return count

@@ -40,9 +40,34 @@ def oblique_impact(e_star: float, g_star: float, radius: float, mass: float, mu:
     Friction acts at the contact point, R - delta from the centre on a plane and
     R - delta/2 in a pair, as both engines place it.
     """
-    k = 2.0 if pair else 1.0  # bodies whose motion adds to the relative motion
-    m_eff, r_eff = mass / k, radius / k
-    inertia = 0.4 * mass * radius**2
+    other = (radius, mass) if pair else (None, None)
+    out = oblique_contact(e_star, g_star, (radius, mass), other, mu, vn, u0)
+    return {"dv_t": out["dv_t"], "spin_r": out["spin_i"] * radius, "vn": out["vn"],
+            "slip_fraction": out["slip_fraction"]}
+
+
+def oblique_contact(e_star: float, g_star: float, first: tuple[float, float],
+                    second: tuple[float | None, float | None], mu: float, vn: float,
+                    v_t: float, spin_i: float = 0.0, spin_j: float = 0.0) -> dict[str, float]:
+    """Sphere i (``first`` = (radius, mass)) hitting sphere j (``second``; (None, None):
+    a plane) at normal speed ``vn`` > 0, the centres' relative tangential velocity ``v_t``
+    (i's minus j's) and spins ``spin_i``, ``spin_j`` [rad/s], each positive where it adds
+    to the contact points' slip v_t + a_i w_i + a_j w_j (a = R - delta/2 in a pair,
+    R - delta on a plane, where a_j = 0). Friction F_t on i (and -F_t on j) changes v_t
+    by F_t (1/m_i + 1/m_j) and each spin by a F_t / I (I = 2/5 m R^2).
+
+    Returns the change of the centres' relative tangential velocity ``dv_t``, the spins
+    after (``spin_i``, ``spin_j``), the normal speed after (``vn``) and the fraction of
+    the contact spent sliding.
+    """
+    r_i, m_i = first
+    r_j, m_j = second
+    plane = r_j is None
+    m_eff = m_i if plane else m_i * m_j / (m_i + m_j)
+    r_eff = r_i if plane else r_i * r_j / (r_i + r_j)
+    inv_m = 1.0 / m_i + (0.0 if plane else 1.0 / m_j)
+    inertia_i = 0.4 * m_i * r_i**2
+    inertia_j = None if plane else 0.4 * m_j * r_j**2
     kn = 4.0 / 3.0 * e_star * math.sqrt(r_eff)
     cap_per_delta = mu * e_star / (6.0 * g_star)  # the slip cap of xi, per unit overlap
 
@@ -52,16 +77,19 @@ def oblique_impact(e_star: float, g_star: float, radius: float, mass: float, mu:
     def kt(d):
         return 8.0 * g_star * math.sqrt(r_eff * max(d, 0.0))
 
-    def arm(d):
-        return radius - d / k
+    def arms(d):
+        return (r_i - d, 0.0) if plane else (r_i - 0.5 * d, r_j - 0.5 * d)
 
-    def slip(y):  # the contact point's tangential velocity, relative
-        return y[3] + k * arm(y[0]) * y[4]
+    def slip(y):  # the contact points' tangential velocity, relative
+        a_i, a_j = arms(y[0])
+        return y[3] + a_i * y[4] + a_j * y[5]
 
-    # state: delta, d delta/dt, xi, the centres' relative tangential velocity, spin
+    # state: delta, d delta/dt, xi, the centres' relative tangential velocity, spins i, j
     def moving(ft, y):
         d, v = y[0], y[1]
-        return [v, -fn(d) / m_eff, 0.0, k * ft / mass, arm(d) * ft / inertia]
+        a_i, a_j = arms(d)
+        return [v, -fn(d) / m_eff, 0.0, ft * inv_m, a_i * ft / inertia_i,
+                0.0 if plane else a_j * ft / inertia_j]
 
     def stick(t, y):
         rate = moving(-kt(y[0]) * y[2], y)
@@ -91,16 +119,19 @@ def oblique_impact(e_star: float, g_star: float, radius: float, mass: float, mu:
 
     duration = 3.5 * (m_eff**2 / (r_eff * e_star**2 * vn)) ** 0.2  # > Hertz's 2.87(...)
     scale = (m_eff * vn**2 / kn) ** 0.4  # the largest overlap, to set the tolerances
-    atol = [1e-12 * scale, 1e-12 * vn, 1e-12 * scale, 1e-12 * vn, 1e-12 * vn / radius]
-    t, y = 0.0, np.array([0.0, vn, 0.0, u0, 0.0])
+    u_scale = max(vn, abs(v_t), abs(spin_i) * r_i, abs(spin_j) * (r_j or 0.0))
+    atol = [1e-12 * scale, 1e-12 * vn, 1e-12 * scale, 1e-12 * u_scale,
+            1e-12 * u_scale / r_i, 1e-12 * u_scale / (r_j or r_i)]
+    t, y = 0.0, np.array([0.0, vn, 0.0, v_t, spin_i, spin_j])
+    u0 = slip(y)
     # at delta = 0 the spring would stretch at u0 and the cap grows at cap_per_delta vn
-    sliding = u0 > cap_per_delta * vn
+    sliding = abs(u0) > cap_per_delta * vn
     slid = 0.0
     for _ in range(1000):
         if sliding:
             # the spring slides the way it is stretched (at the start, the way u0 slips);
             # while unloading the cap shrinks, so it may slide with u the other way
-            s = float(np.sign(y[2])) if y[2] != 0.0 else 1.0
+            s = float(np.sign(y[2])) if y[2] != 0.0 else (1.0 if u0 >= 0 else -1.0)
             y[2] = s * cap_per_delta * y[0]
             sol = solve_ivp(slide(s), (t, t + duration), y, events=[separated, grips(s)],
                             rtol=1e-11, atol=atol, method="DOP853")
@@ -110,7 +141,7 @@ def oblique_impact(e_star: float, g_star: float, radius: float, mass: float, mu:
                             rtol=1e-11, atol=atol, method="DOP853")
         t, y = sol.t[-1], sol.y[:, -1].copy()
         if sol.t_events[0].size:  # separated
-            return {"dv_t": float(y[3] - u0), "spin_r": float(y[4] * radius),
-                    "vn": float(-y[1]), "slip_fraction": slid / t}
+            return {"dv_t": float(y[3] - v_t), "spin_i": float(y[4]),
+                    "spin_j": float(y[5]), "vn": float(-y[1]), "slip_fraction": slid / t}
         sliding = not sliding
     raise RuntimeError("the stick-slip switch did not settle")

@@ -34,8 +34,8 @@ from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
 from demcal.geometry.walls import Plane
 from demcal.materials import Interaction, Material, ParticleShape
-from tests.engine_cases import hertz_e_star, mindlin_g_star
-from tests.mindlin_reference import oblique_impact
+from tests.engine_cases import hertz_e_star, mindlin_g_star, run_counting_rebuilds
+from tests.mindlin_reference import oblique_contact, oblique_impact
 
 R = 2.55e-3
 MU = 0.092
@@ -118,17 +118,19 @@ def test_oblique_pair_impact_conserves_momentum_and_follows_impulse_theory(e):
 ANGLES = (1.0, 3.0, 4.5, 5.0, 7.0, 10.0, 15.0, 20.0, 25.0, 30.0, 45.0, 60.0, 85.0)
 
 
-def _bounces(angles, dt=DT):
-    """One sphere per angle, side by side on one plane, at SPEED; e = 1."""
+def _bounces(angles, dt=DT, skin=None):
+    """One sphere per angle, side by side on one plane, at SPEED; e = 1. With a ``skin``:
+    the state and the list rebuilds the run made."""
     pos = [[4 * R * k, 0.0, R + 1e-7] for k in range(len(angles))]
     vel = [[SPEED * math.sin(math.radians(a)), 0.0, -SPEED * math.cos(math.radians(a))]
            for a in angles]
     state = ParticleState.spheres(pos, R, ALUMINA.density, velocity=vel)
     floor = Plane((0, 0, 0), (0, 0, 1), "alumina_wall")
-    sim = Simulation(_model(1.0), state, [floor], gravity=(0, 0, 0), dt=dt)
-    sim.run(int(0.2 * R / (SPEED * math.cos(math.radians(max(angles)))) / dt))
+    sim = Simulation(_model(1.0), state, [floor], gravity=(0, 0, 0), dt=dt, skin=skin or 0.3)
+    steps = int(0.2 * R / (SPEED * math.cos(math.radians(max(angles)))) / dt)
+    rebuilds = run_counting_rebuilds(sim, steps) if skin else sim.run(steps)
     assert sim.wall_contacts().i.size == 0, "still in contact"
-    return sim.state
+    return (sim.state, rebuilds) if skin else sim.state
 
 
 def test_sticking_and_sliding_impacts_follow_the_mindlin_contact_solved_exactly():
@@ -158,3 +160,154 @@ def test_sticking_and_sliding_impacts_follow_the_mindlin_contact_solved_exactly(
     slips = [oblique_impact(e_star, gs, R, m, MU, SPEED * math.cos(math.radians(a)),
                             SPEED * math.sin(math.radians(a)))["slip_fraction"] for a in ANGLES]
     assert slips[0] < 0.01 and 0.1 < slips[2] < 0.9 and slips[-4] == 1.0
+
+
+PAIR_ANGLES = (1.0, 3.0, 5.0, 7.0, 10.0)  # the sticking branch
+
+
+def _pair_bounces(skin):
+    """Per angle two alumina spheres meeting at SPEED (relative) along y, 6 R apart from
+    the next pair; e = 1, dt = DT / 2."""
+    pos, vel = [], []
+    for k, a in enumerate(PAIR_ANGLES):
+        vt, vn = SPEED * math.sin(math.radians(a)), SPEED * math.cos(math.radians(a))
+        pos += [[6 * R * k, -R - 1e-7, 0.0], [6 * R * k, R + 1e-7, 0.0]]
+        vel += [[vt / 2, vn / 2, 0.0], [-vt / 2, -vn / 2, 0.0]]
+    state = ParticleState.spheres(pos, R, ALUMINA.density, velocity=vel)
+    sim = Simulation(_model(1.0), state, [], gravity=(0, 0, 0), dt=DT / 2, skin=skin)
+    steps = int(0.2 * R / (SPEED * math.cos(math.radians(45.0))) / sim.dt)
+    rebuilds = run_counting_rebuilds(sim, steps)
+    assert sim.contacts() == 0
+    return sim.state, rebuilds
+
+
+def test_a_pair_contact_keeps_its_history_across_many_list_rebuilds():
+    """Chung & Ooi test 7 (two identical spheres, normal and tangential velocity) through
+    the sticking branch, e = 1, with a skin of 1e-3 R: the lists are rebuilt every few
+    steps, dozens of times within a contact, so the tangential spring is carried from book
+    to book again and again. The rebound follows the Mindlin contact solved as an ODE
+    (``tests/mindlin_reference.py``, pair) within 6e-3 of the sliding impulse, and is the
+    same bits as with the default skin (a few rebuilds in all). The tolerance: the ODE
+    keeps the normal fixed, while two spheres' centres' line turns as they pass each
+    other, which moves the tangential impulse by up to 4e-3 at 10 deg (1.7e-3 at 1 deg;
+    the engine converges to it as dt shrinks). A history dropped at a rebuild restarts
+    the spring from zero: off by far more in the sticking branch."""
+    own, rebuilds = _pair_bounces(skin=1e-3)
+    default, few = _pair_bounces(skin=0.3)
+    assert rebuilds > 20 * few
+    assert np.array_equal(own.velocity, default.velocity)
+    m = own.mass[0]
+    e_star, gs = hertz_e_star(ALUMINA, ALUMINA), mindlin_g_star(ALUMINA, ALUMINA)
+    for k, angle in enumerate(PAIR_ANGLES):
+        vt, vn = SPEED * math.sin(math.radians(angle)), SPEED * math.cos(math.radians(angle))
+        ref = oblique_impact(e_star, gs, R, m, MU, vn, vt, pair=True)
+        sliding = MU * 2.0 * vn  # the change of the relative tangential velocity
+        i = 2 * k
+        impulse = (own.velocity[i, 0] - own.velocity[i + 1, 0] - vt) / sliding
+        spin = -own.angular_velocity[i, 2] * R / (1.25 * sliding)
+        assert impulse == pytest.approx(ref["dv_t"] / sliding, abs=6e-3), angle
+        assert spin == pytest.approx(ref["spin_r"] / (1.25 * sliding), abs=6e-3), angle
+
+
+def test_a_wall_contact_keeps_its_history_across_many_list_rebuilds():
+    """Test 4 through its sticking branch as above, with a skin of 1e-3 R: the wall book
+    is rebuilt dozens of times within each contact, and the rebounds are the same bits as
+    with the default skin (20 times fewer rebuilds) and within 1e-3 of the ODE's (as there)."""
+    fine = _bounces(ANGLES, dt=DT / 2, skin=1e-3)
+    default = _bounces(ANGLES, dt=DT / 2, skin=0.3)
+    assert fine[1] > 20 * default[1] > 0
+    assert np.array_equal(fine[0].velocity, default[0].velocity)
+    assert np.array_equal(fine[0].angular_velocity, default[0].angular_velocity)
+    s, m = fine[0], fine[0].mass[0]
+    e_star, gs = hertz_e_star(ALUMINA, ALUMINA_WALL), mindlin_g_star(ALUMINA, ALUMINA_WALL)
+    for k, angle in enumerate(ANGLES):
+        vt, vn = SPEED * math.sin(math.radians(angle)), SPEED * math.cos(math.radians(angle))
+        ref = oblique_impact(e_star, gs, R, m, MU, vn, vt)
+        sliding = MU * 2.0 * vn
+        assert (s.velocity[k, 0] - vt) / sliding == pytest.approx(ref["dv_t"] / sliding,
+                                                                  abs=1e-3), angle
+
+
+# Chung & Ooi's test 8: two spheres of different radii and materials meeting at a
+# constant normal velocity of 0.2 m/s, the first spinning (their aluminium alloy, and a
+# magnesium alloy as in their test 2), friction 0.4
+AL_ALLOY = Material(name="al_alloy", kind="particle", density=2700.0, poisson_ratio=0.33,
+                    youngs_modulus=70e9, particle=ParticleShape(diameter=0.2))
+MG_ALLOY = Material(name="mg_alloy", kind="particle", density=1800.0, poisson_ratio=0.35,
+                    youngs_modulus=40e9, particle=ParticleShape(diameter=0.4))
+TEST8_MU, TEST8_VN = 0.4, 0.2
+TEST8_ANGLES = (1.0, 3.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 80.0)  # atan(slip / vn)
+
+
+def pair8_model(e=1.0):
+    names = ("al_alloy", "mg_alloy")
+    pairs = [Interaction(materials=(a, b), restitution=e, static_friction=TEST8_MU,
+                         rolling_friction=0.0)
+             for k, a in enumerate(names) for b in names[k:]]
+    return HertzMindlin((AL_ALLOY, MG_ALLOY), tuple(pairs))
+
+
+def pair8_state():
+    """Per incident angle a pair 2 m apart from the next: sphere i (0.1 m, aluminium
+    alloy) at -x spinning about z so that its surface slips at 0.2 tan(angle) m/s past j
+    (0.2 m, magnesium alloy), both moving towards each other along x."""
+    ri, rj = 0.1, 0.2
+    pos, vel, spin, kind = [], [], [], []
+    for k, a in enumerate(TEST8_ANGLES):
+        pos += [[-ri - 1e-6, 2.0 * k, 0.0], [rj + 1e-6, 2.0 * k, 0.0]]
+        vel += [[TEST8_VN / 2, 0.0, 0.0], [-TEST8_VN / 2, 0.0, 0.0]]
+        spin += [[0.0, 0.0, TEST8_VN * math.tan(math.radians(a)) / ri], [0.0, 0.0, 0.0]]
+        kind += [0, 1]
+    radius = np.tile([ri, rj], len(TEST8_ANGLES))
+    density = np.tile([AL_ALLOY.density, MG_ALLOY.density], len(TEST8_ANGLES))
+    return ParticleState.spheres(pos, radius, density, material_type=np.array(kind),
+                                 velocity=vel, angular_velocity=spin)
+
+
+def pair8_rebounds(velocity, spin):
+    """Per angle (the centres' tangential relative velocity change, i's and j's spin
+    changes times their radii), over the gross-sliding change of the slip's velocity
+    mu (1 + e) vn (1/m_i + 1/m_j) m*, here with e = 1: mu 2 vn."""
+    out = []
+    for k, a in enumerate(TEST8_ANGLES):
+        i = 2 * k
+        w0 = TEST8_VN * math.tan(math.radians(a)) / 0.1
+        sliding = TEST8_MU * 2.0 * TEST8_VN
+        out.append(((velocity[i, 1] - velocity[i + 1, 1]) / sliding,
+                    (spin[i, 2] - w0) * 0.1 / sliding, spin[i + 1, 2] * 0.2 / sliding))
+    return np.array(out)
+
+
+def test_two_spheres_of_different_radii_and_materials_follow_the_mindlin_contact():
+    """Chung & Ooi test 8 (e = 1), through the sticking and the sliding branch, against the
+    Hertz-Mindlin contact solved as an ODE for two unequal bodies
+    (``tests/mindlin_reference.oblique_contact``): E* and G* of two materials, R* and m*
+    of two sizes, each sphere's own arm R - delta/2 and moment of inertia. The centres'
+    tangential velocity change and both spins within 1e-3 of the sliding impulse (the
+    engine's error, 3.6e-3 at 50 steps a contact and 9.7e-4 at 200, falls with the step;
+    2.2e-4 at 400, used here; the normal turns by 1e-4 rad).
+    An arm or inertia of the wrong sphere, or R_i for R*, moves them by 1e-1 or more."""
+    ri, rj = 0.1, 0.2
+    e_star = hertz_e_star(AL_ALLOY, MG_ALLOY)
+    gs = mindlin_g_star(AL_ALLOY, MG_ALLOY)
+    state = pair8_state()
+    mi, mj = state.mass[0], state.mass[1]
+    m_eff, r_eff = mi * mj / (mi + mj), ri * rj / (ri + rj)
+    dt = 2.868 * (m_eff**2 / (r_eff * e_star**2 * TEST8_VN)) ** 0.2 / 400
+    sim = Simulation(pair8_model(), state, [], gravity=(0, 0, 0), dt=dt)
+    sim.run(int(1e-3 * ri / TEST8_VN / dt) + 800)
+    assert sim.contacts() == 0
+    own = pair8_rebounds(sim.state.velocity, sim.state.angular_velocity)
+    slips = []
+    for k, a in enumerate(TEST8_ANGLES):
+        w0 = TEST8_VN * math.tan(math.radians(a)) / ri
+        # i spins +z: its contact point (at +x) moves +y; the slip is along +y, i's
+        # spin adds to it, j's spin about +z adds to it too (its contact point at -x)
+        ref = oblique_contact(e_star, gs, (ri, mi), (rj, mj), TEST8_MU, TEST8_VN, 0.0,
+                              spin_i=w0, spin_j=0.0)
+        sliding = TEST8_MU * 2.0 * TEST8_VN
+        expected = (ref["dv_t"] / sliding, (ref["spin_i"] - w0) * ri / sliding,
+                    ref["spin_j"] * rj / sliding)
+        assert own[k] == pytest.approx(expected, abs=1e-3), (a, own[k], expected)
+        slips.append(ref["slip_fraction"])
+    assert slips[0] < 0.05 and slips[-1] == 1.0  # both branches are in the comparison

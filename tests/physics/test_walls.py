@@ -171,3 +171,54 @@ def test_sphere_leaving_the_bounds_is_removed_and_stops_counting():
     sim.run(1000)
     assert np.array_equal(state.position[0], where)
     assert state.kinetic_energy() < 1e-9  # only the resting bean counts
+
+
+def _pressed_on(wall, centre, push):
+    """A sphere at rest at its static Hertz overlap against ``wall``, pressed on it by a
+    body force g along ``push`` (gravity turned towards the wall)."""
+    mass = SOY.density * 4 / 3 * np.pi * RADIUS**3
+    delta0 = (3 * mass * G / (4 * hertz_e_star(SOY, ACRYLIC) * np.sqrt(RADIUS))) ** (2 / 3)
+    push = np.asarray(push, float)
+    state = ParticleState.spheres([np.asarray(centre) + delta0 * push], RADIUS, SOY.density)
+    return Simulation(model(e=0.5, mu_s=MU_S), state, [wall], gravity=tuple(G * push))
+
+
+MU_S = 0.4
+V_WALL = 0.1
+
+
+@pytest.mark.parametrize("case", ["plate", "cylinder"])
+def test_a_wall_sliding_under_a_resting_sphere_sets_it_rolling_at_two_sevenths(case):
+    """A wall that moves along itself at V under a sphere at rest drags it by sliding
+    friction mu m g until its contact point moves with the wall: v = mu g t and R w = 5/2
+    mu g t, so slip ends at t* = 2 V / (7 mu g) with v = 2 V / 7 and R w = 5 V / 7, and it
+    rolls on (no rolling friction). The plate: a horizontal plate moving along x under
+    gravity; the cylinder: the lift's case, its inner surface moving up along its axis
+    past a sphere pressed against it (gravity turned outwards, along x). At 0.5 and 0.9 t*
+    the speed is mu g t within 1 % (the Coulomb limit, reached within a few steps of the
+    start); at 2 t* and 3 t* it is 2 V / 7 and the spin 5 V / (7 R) within 0.5 % (the
+    tangential spring's last oscillations, the overlap's lever arm: 6e-4 measured). A
+    wall velocity left out of the contact leaves the sphere at rest."""
+    if case == "plate":
+        wall = Plate((0, 0, 0), (0, 0, 1), (1, 0, 0), (0.1, 0.1), "acrylic",
+                     velocity=(V_WALL, 0.0, 0.0))
+        sim = _pressed_on(wall, (0, 0, RADIUS), (0, 0, -1))
+        along = 0  # moves along x
+    else:
+        radius = 0.05
+        wall = Cylinder((0, 0, -0.05), (0, 0, 1), radius, 0.1, "acrylic",
+                        velocity=(0.0, 0.0, V_WALL))
+        sim = _pressed_on(wall, (radius - RADIUS, 0, 0), (1, 0, 0))
+        along = 2  # moves along z
+    t_star = 2 * V_WALL / (7 * MU_S * G)
+    speeds = {}
+    for t in (0.5, 0.9, 2.0, 3.0):
+        sim.run(round(t * t_star / sim.dt) - sim.step)
+        s = sim.state
+        # friction along the wall's motion at the contact spins the sphere about -y
+        speeds[t] = (s.velocity[0, along], -s.angular_velocity[0, 1] * RADIUS)
+    for t in (0.5, 0.9):  # still sliding: the slip lasts t*
+        assert speeds[t][0] == pytest.approx(MU_S * G * t * t_star, rel=0.01), (t, speeds)
+    for t in (2.0, 3.0):
+        assert speeds[t][0] == pytest.approx(2 / 7 * V_WALL, rel=0.005), (t, speeds)
+        assert speeds[t][1] == pytest.approx(5 / 7 * V_WALL, rel=0.005), (t, speeds)

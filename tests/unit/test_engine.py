@@ -368,3 +368,43 @@ def test_an_edit_of_any_engine_file_reaches_kernels_cached_before_it(tmp_path):
     path.write_text(text)
     assert flag() == 77
     assert len(list((tmp_path / "cache").glob("demcal-engine-*"))) == 2
+
+
+def test_a_rebuild_carries_each_history_to_its_own_pair_when_the_partners_swap_places():
+    """Sphere 0 touches spheres 1 and 2, one on each side along x. A rebuild lists a
+    sphere's partners cell by cell, so swapping 1 and 2 swaps their places in sphere 0's
+    list: each pair's history (nine numbers written here, not computed) must follow its
+    pair to its new slot, a pair that did not touch must start from none, and a pair new to
+    the list too."""
+    skin = 0.3 * RADIUS
+    grid = CellGrid(2.0 * RADIUS, np.zeros(64, np.int64), np.zeros(4, np.int64), np.zeros(7))
+    body = np.full(4, layout.FREE, np.int64)
+    rad = np.full(4, RADIUS)
+    far = [0.0, 5.0 * RADIUS, 0.0]  # sphere 3, within reach of nobody at first
+
+    def book(pos, old):
+        return build_neighbours(np.array(pos), rad, body, skin, grid, old, pair_book(4))
+
+    a = [[0.0, 0.0, 0.0], [-1.95 * RADIUS, 0.0, 0.0], [1.95 * RADIUS, 0.0, 0.0], far]
+    before = book(a, pair_book(4))
+    slots = before.start[-1]
+    listed = [(int(before.owner[q]), int(before.nbr[q])) for q in range(slots)]
+    assert listed == [(0, 1), (0, 2)]
+    history = {(0, 1): np.arange(1.0, 10.0), (0, 2): -np.arange(1.0, 10.0)}
+    for q, pair in enumerate(listed):
+        before.hist[:, q] = history[pair]
+        before.touch[q] = True
+    b = [a[0], a[2], a[1], [0.0, 1.95 * RADIUS, 0.0]]  # 1 and 2 swapped; 3 moves in
+    after = book(b, before)
+    listed = [(int(after.owner[q]), int(after.nbr[q])) for q in range(after.start[-1])]
+    assert sorted(listed) == [(0, 1), (0, 2), (0, 3)]
+    assert listed.index((0, 2)) < listed.index((0, 1))  # swapped
+    for q, pair in enumerate(listed):
+        if pair in history:
+            assert after.touch[q] and np.array_equal(after.hist[:, q], history[pair]), pair
+        else:
+            assert not after.touch[q], pair
+    before.touch[0] = False  # (0, 1) no longer touching: its history is not carried
+    after = book(b, before)
+    q01 = [(int(after.owner[q]), int(after.nbr[q])) for q in range(3)].index((0, 1))
+    assert not after.touch[q01]

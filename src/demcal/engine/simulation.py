@@ -445,6 +445,11 @@ class Simulation:
         return Contacts(sphere[slot], self._group[book.elem[slot]],
                         book.hist[6:9, slot].T.copy())
 
+    def contact_torques(self) -> np.ndarray:
+        """Torque [N m] about each sphere's centre from its contacts (friction arms and
+        rolling resistance, particles and walls) at the latest step, (n, 3), a copy."""
+        return self._torque.copy()
+
     def coordination_number(self) -> float:
         """Mean number of particle-particle contacts per sphere."""
         return 2.0 * self.contacts() / self.state.n if self.state.n else 0.0
