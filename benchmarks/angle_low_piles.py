@@ -41,6 +41,8 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--cones", type=int, default=48)
     a = ap.parse_args()
+    if a.cones < 2:
+        ap.error(f"--cones {a.cones}: at least 2 (a standard error needs them)")
     print("| pile | apex (d) | highest top (d) | angle ° | piles | 4-flank bias ° (± SE) | "
           "4-flank sd ° | all-azimuth bias ° (± SE) | all-azimuth sd ° |")
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- |")

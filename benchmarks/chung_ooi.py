@@ -26,20 +26,21 @@ from __future__ import annotations
 import math
 import os
 import sys
-import tempfile
 from dataclasses import replace
 
 import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from tests.engine_cases import hertz_e_star, mindlin_g_star
+from tests.engine_cases import hertz_e_star, hertz_impact_time, mindlin_g_star
 from tests.mindlin_reference import oblique_contact
 from tests.physics.test_oblique import (
-    TEST8_ANGLES,
+    PAIR8_ANGLES,
     pair8_model,
     pair8_rebounds,
+    pair8_reference,
     pair8_state,
+    pair8_steps,
 )
 
 from demcal.contact.hertz_mindlin import HertzMindlin
@@ -73,29 +74,25 @@ def contact_model(mat, other, e, mu):
 
 
 def hertz(m_eff, r_eff, e_star, v):
-    """Largest overlap, force, and the contact time of an elastic impact at speed v."""
+    """Largest overlap, force, and the contact time of an elastic impact at speed v
+    (Johnson 1985, Eq. 11.24)."""
     delta = (15 * m_eff * v**2 / (16 * e_star * math.sqrt(r_eff))) ** 0.4
     return (delta, 4 / 3 * e_star * math.sqrt(r_eff) * delta**1.5,
-            2.868 * (m_eff**2 / (r_eff * e_star**2 * v)) ** 0.2)
+            hertz_impact_time(m_eff, r_eff, e_star, v))
 
 
 def liggghts(model, state, walls, steps, bounds, dt, marks=()):
     """LIGGGHTS' final state after ``steps`` (and at each of ``marks`` steps before)."""
-    cwd = os.getcwd()
-    os.chdir(tempfile.mkdtemp(prefix="chung_ooi_"))
-    try:
-        deck = Deck(model, state, walls, (0.0, 0.0, 0.0), dt=dt, bounds=bounds)
-        done = 0
-        for k, m in enumerate(marks):
-            deck.run(m - done)
-            deck.write_final(f"mark{k}")
-            done = m
-        deck.run(steps - done)
-        deck.write_final()
-        run = deck.execute()
-        return [run.final(f"mark{k}") for k in range(len(marks))] + [run.final()]
-    finally:
-        os.chdir(cwd)
+    deck = Deck(model, state, walls, (0.0, 0.0, 0.0), dt=dt, bounds=bounds)
+    done = 0
+    for k, m in enumerate(marks):
+        deck.run(m - done)
+        deck.write_final(f"mark{k}")
+        done = m
+    deck.run(steps - done)
+    deck.write_final()
+    run = deck.execute()
+    return [run.final(f"mark{k}") for k in range(len(marks))] + [run.final()]
 
 
 def columns(frame, key):
@@ -141,7 +138,7 @@ def normal_impact(mat, other, radius, speed, pair):
     fresh = ParticleState.spheres(pos, radius, mat.density, **state_args)
     lo, hi = (-4 * radius, -radius, -radius), (4 * radius, radius, radius)
     a, b = liggghts(model, fresh, walls, steps, (lo, hi), dt, marks=(half,))
-    delta, t_c = from_positions(columns(a, "")[:, 0] if "x" in a else a["x"], b["x"])
+    delta, t_c = from_positions(a["x"], b["x"])
     return ref, own, (delta, math.nan, t_c)
 
 
@@ -249,25 +246,12 @@ def pair_sweep():
 def test8():
     """Test 8 as tests/physics/test_oblique.py runs it, on both engines."""
     model = replace(pair8_model(), rolling="cdt_relative")
-    state = pair8_state()
-    mi, mj = state.mass[0], state.mass[1]
-    m_eff, r_eff = mi * mj / (mi + mj), 0.1 * 0.2 / 0.3
-    e_star, g_star = float(model.tables().e_star[0, 1]), float(model.tables().g_star[0, 1])
-    dt = 2.868 * (m_eff**2 / (r_eff * e_star**2 * 0.2)) ** 0.2 / STEPS_PER_CONTACT
-    steps = int(5e-4 / dt) + 2 * STEPS_PER_CONTACT
-    sim = Simulation(model, state, [], gravity=(0, 0, 0), dt=dt)
+    dt, steps = pair8_steps(pair8_state(), model)
+    sim = Simulation(model, pair8_state(), [], gravity=(0, 0, 0), dt=dt)
     sim.run(steps)
     (lg,) = liggghts(model, pair8_state(), [], steps,
-                     ((-1, -1, -1), (1, 2 * len(TEST8_ANGLES) + 1, 1)), dt)
-    sliding = 0.4 * 2.0 * 0.2
-    refs = []
-    for a in TEST8_ANGLES:
-        w0 = 0.2 * math.tan(math.radians(a)) / 0.1
-        ref = oblique_contact(e_star, g_star, (0.1, mi), (0.2, mj), 0.4, 0.2, 0.0,
-                              spin_i=w0)
-        refs.append((ref["dv_t"] / sliding, (ref["spin_i"] - w0) * 0.1 / sliding,
-                     ref["spin_j"] * 0.2 / sliding))
-    refs = np.array(refs)
+                     ((-1, -1, -1), (1, 2 * len(PAIR8_ANGLES) + 1, 1)), dt)
+    refs, _ = pair8_reference(pair8_state())
     return [float(np.abs(pair8_rebounds(v, w) - refs).max()) for v, w in (
         (sim.state.velocity, sim.state.angular_velocity),
         (columns(lg, "v"), columns(lg, "omega")))]

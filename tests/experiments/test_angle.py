@@ -97,10 +97,12 @@ def terraced(angle_deg, layers, apex=0.5, turn=0.0):
     x, y = np.meshgrid(g, g, indexing="ij")
     x, y = math.cos(turn) * x - math.sin(turn) * y, math.sin(turn) * x + math.cos(turn) * y
     rho = np.hypot(x, y)
-    layers = [np.column_stack([x[rho <= (height - k * D) / t], y[rho <= (height - k * D) / t],
-                               np.full(np.count_nonzero(rho <= (height - k * D) / t),
-                                       (k - 0.5) * D)]) for k in range(1, layers + 1)]
-    p = np.concatenate(layers)
+    steps = []
+    for k in range(1, layers + 1):
+        inside = rho <= (height - k * D) / t
+        steps.append(np.column_stack([x[inside], y[inside],
+                                      np.full(np.count_nonzero(inside), (k - 0.5) * D)]))
+    p = np.concatenate(steps)
     return p, np.full(len(p), D / 2)
 
 

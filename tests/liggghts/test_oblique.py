@@ -94,19 +94,14 @@ def test_two_spheres_of_different_radii_and_materials_agree_on_both_engines(ligg
     first sphere spinning, e = 1, 400 steps a contact) on both engines: the tangential
     velocity change and both spins over their gross-sliding value within 1e-3 (each
     engine's step error; demcal is within 2.2e-4 of the ODE solution)."""
-    from tests.physics.test_oblique import pair8_model, pair8_rebounds, pair8_state
+    from tests.physics.test_oblique import pair8_model, pair8_rebounds, pair8_state, pair8_steps
 
-    state = pair8_state()
-    mi, mj = state.mass[0], state.mass[1]
-    m_eff, r_eff = mi * mj / (mi + mj), 0.1 * 0.2 / 0.3
     model = replace(pair8_model(), rolling="cdt_relative")  # no rolling friction anyway
-    e_star = float(model.tables().e_star[0, 1])
-    dt = 2.868 * (m_eff**2 / (r_eff * e_star**2 * 0.2)) ** 0.2 / 400
-    steps = int(5e-4 / dt) + 800
-    sim = Simulation(model, state, [], gravity=(0, 0, 0), dt=dt)
+    dt, steps = pair8_steps(pair8_state(), model)
+    sim = Simulation(model, pair8_state(), [], gravity=(0, 0, 0), dt=dt)
     sim.run(steps)
     deck = Deck(model, pair8_state(), [], (0.0, 0.0, 0.0), dt=dt,
-                bounds=((-1.0, -1.0, -1.0), (1.0, 2.0 * len(state.mass) / 2 + 1.0, 1.0)))
+                bounds=((-1.0, -1.0, -1.0), (1.0, sim.state.n + 1.0, 1.0)))
     deck.run(steps)
     deck.write_final()
     final = deck.execute().final()

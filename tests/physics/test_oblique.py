@@ -34,7 +34,12 @@ from demcal.engine.simulation import Simulation
 from demcal.engine.state import ParticleState
 from demcal.geometry.walls import Plane
 from demcal.materials import Interaction, Material, ParticleShape
-from tests.engine_cases import hertz_e_star, mindlin_g_star, run_counting_rebuilds
+from tests.engine_cases import (
+    hertz_e_star,
+    hertz_impact_time,
+    mindlin_g_star,
+    run_counting_rebuilds,
+)
 from tests.mindlin_reference import oblique_contact, oblique_impact
 
 R = 2.55e-3
@@ -118,19 +123,24 @@ def test_oblique_pair_impact_conserves_momentum_and_follows_impulse_theory(e):
 ANGLES = (1.0, 3.0, 4.5, 5.0, 7.0, 10.0, 15.0, 20.0, 25.0, 30.0, 45.0, 60.0, 85.0)
 
 
-def _bounces(angles, dt=DT, skin=None):
-    """One sphere per angle, side by side on one plane, at SPEED; e = 1. With a ``skin``:
-    the state and the list rebuilds the run made."""
+def _plane_impacts(angles, dt=DT, skin=0.3):
+    """One sphere per angle, side by side on one plane, at SPEED; e = 1: the simulation
+    and the steps that run every sphere past its contact."""
     pos = [[4 * R * k, 0.0, R + 1e-7] for k in range(len(angles))]
     vel = [[SPEED * math.sin(math.radians(a)), 0.0, -SPEED * math.cos(math.radians(a))]
            for a in angles]
     state = ParticleState.spheres(pos, R, ALUMINA.density, velocity=vel)
     floor = Plane((0, 0, 0), (0, 0, 1), "alumina_wall")
-    sim = Simulation(_model(1.0), state, [floor], gravity=(0, 0, 0), dt=dt, skin=skin or 0.3)
-    steps = int(0.2 * R / (SPEED * math.cos(math.radians(max(angles)))) / dt)
-    rebuilds = run_counting_rebuilds(sim, steps) if skin else sim.run(steps)
+    sim = Simulation(_model(1.0), state, [floor], gravity=(0, 0, 0), dt=dt, skin=skin)
+    return sim, int(0.2 * R / (SPEED * math.cos(math.radians(max(angles)))) / dt)
+
+
+def _bounces(angles, dt=DT):
+    """The state after ``_plane_impacts``."""
+    sim, steps = _plane_impacts(angles, dt)
+    sim.run(steps)
     assert sim.wall_contacts().i.size == 0, "still in contact"
-    return (sim.state, rebuilds) if skin else sim.state
+    return sim.state
 
 
 def test_sticking_and_sliding_impacts_follow_the_mindlin_contact_solved_exactly():
@@ -213,12 +223,17 @@ def test_a_wall_contact_keeps_its_history_across_many_list_rebuilds():
     """Test 4 through its sticking branch as above, with a skin of 1e-3 R: the wall book
     is rebuilt dozens of times within each contact, and the rebounds are the same bits as
     with the default skin (20 times fewer rebuilds) and within 1e-3 of the ODE's (as there)."""
-    fine = _bounces(ANGLES, dt=DT / 2, skin=1e-3)
-    default = _bounces(ANGLES, dt=DT / 2, skin=0.3)
-    assert fine[1] > 20 * default[1] > 0
-    assert np.array_equal(fine[0].velocity, default[0].velocity)
-    assert np.array_equal(fine[0].angular_velocity, default[0].angular_velocity)
-    s, m = fine[0], fine[0].mass[0]
+    runs = {}
+    for skin in (1e-3, 0.3):
+        sim, steps = _plane_impacts(ANGLES, dt=DT / 2, skin=skin)
+        rebuilds = run_counting_rebuilds(sim, steps)
+        assert sim.wall_contacts().i.size == 0, "still in contact"
+        runs[skin] = sim.state, rebuilds
+    (s, fine), (default, few) = runs[1e-3], runs[0.3]
+    assert fine > 20 * few > 0
+    assert np.array_equal(s.velocity, default.velocity)
+    assert np.array_equal(s.angular_velocity, default.angular_velocity)
+    m = s.mass[0]
     e_star, gs = hertz_e_star(ALUMINA, ALUMINA_WALL), mindlin_g_star(ALUMINA, ALUMINA_WALL)
     for k, angle in enumerate(ANGLES):
         vt, vn = SPEED * math.sin(math.radians(angle)), SPEED * math.cos(math.radians(angle))
@@ -235,13 +250,13 @@ AL_ALLOY = Material(name="al_alloy", kind="particle", density=2700.0, poisson_ra
                     youngs_modulus=70e9, particle=ParticleShape(diameter=0.2))
 MG_ALLOY = Material(name="mg_alloy", kind="particle", density=1800.0, poisson_ratio=0.35,
                     youngs_modulus=40e9, particle=ParticleShape(diameter=0.4))
-TEST8_MU, TEST8_VN = 0.4, 0.2
-TEST8_ANGLES = (1.0, 3.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 80.0)  # atan(slip / vn)
+PAIR8_MU, PAIR8_VN = 0.4, 0.2
+PAIR8_ANGLES = (1.0, 3.0, 5.0, 10.0, 20.0, 30.0, 45.0, 60.0, 80.0)  # atan(slip / vn)
 
 
 def pair8_model(e=1.0):
     names = ("al_alloy", "mg_alloy")
-    pairs = [Interaction(materials=(a, b), restitution=e, static_friction=TEST8_MU,
+    pairs = [Interaction(materials=(a, b), restitution=e, static_friction=PAIR8_MU,
                          rolling_friction=0.0)
              for k, a in enumerate(names) for b in names[k:]]
     return HertzMindlin((AL_ALLOY, MG_ALLOY), tuple(pairs))
@@ -253,13 +268,13 @@ def pair8_state():
     (0.2 m, magnesium alloy), both moving towards each other along x."""
     ri, rj = 0.1, 0.2
     pos, vel, spin, kind = [], [], [], []
-    for k, a in enumerate(TEST8_ANGLES):
+    for k, a in enumerate(PAIR8_ANGLES):
         pos += [[-ri - 1e-6, 2.0 * k, 0.0], [rj + 1e-6, 2.0 * k, 0.0]]
-        vel += [[TEST8_VN / 2, 0.0, 0.0], [-TEST8_VN / 2, 0.0, 0.0]]
-        spin += [[0.0, 0.0, TEST8_VN * math.tan(math.radians(a)) / ri], [0.0, 0.0, 0.0]]
+        vel += [[PAIR8_VN / 2, 0.0, 0.0], [-PAIR8_VN / 2, 0.0, 0.0]]
+        spin += [[0.0, 0.0, PAIR8_VN * math.tan(math.radians(a)) / ri], [0.0, 0.0, 0.0]]
         kind += [0, 1]
-    radius = np.tile([ri, rj], len(TEST8_ANGLES))
-    density = np.tile([AL_ALLOY.density, MG_ALLOY.density], len(TEST8_ANGLES))
+    radius = np.tile([ri, rj], len(PAIR8_ANGLES))
+    density = np.tile([AL_ALLOY.density, MG_ALLOY.density], len(PAIR8_ANGLES))
     return ParticleState.spheres(pos, radius, density, material_type=np.array(kind),
                                  velocity=vel, angular_velocity=spin)
 
@@ -269,13 +284,42 @@ def pair8_rebounds(velocity, spin):
     changes times their radii), over the gross-sliding change of the slip's velocity
     mu (1 + e) vn (1/m_i + 1/m_j) m*, here with e = 1: mu 2 vn."""
     out = []
-    for k, a in enumerate(TEST8_ANGLES):
+    for k, a in enumerate(PAIR8_ANGLES):
         i = 2 * k
-        w0 = TEST8_VN * math.tan(math.radians(a)) / 0.1
-        sliding = TEST8_MU * 2.0 * TEST8_VN
+        w0 = PAIR8_VN * math.tan(math.radians(a)) / 0.1
+        sliding = PAIR8_MU * 2.0 * PAIR8_VN
         out.append(((velocity[i, 1] - velocity[i + 1, 1]) / sliding,
                     (spin[i, 2] - w0) * 0.1 / sliding, spin[i + 1, 2] * 0.2 / sliding))
     return np.array(out)
+
+
+def pair8_steps(state, model):
+    """The step (400 a contact) and the steps that run the pairs past their contacts."""
+    mi, mj = state.mass[0], state.mass[1]
+    m_eff, r_eff = mi * mj / (mi + mj), 0.1 * 0.2 / 0.3
+    e_star = float(model.tables().e_star[0, 1])
+    dt = hertz_impact_time(m_eff, r_eff, e_star, PAIR8_VN) / 400
+    return dt, int(5e-4 / dt) + 800
+
+
+def pair8_reference(state):
+    """``pair8_rebounds`` as the ODE for two unequal bodies gives them, and the fraction
+    of each contact spent sliding."""
+    e_star = hertz_e_star(AL_ALLOY, MG_ALLOY)
+    gs = mindlin_g_star(AL_ALLOY, MG_ALLOY)
+    mi, mj = state.mass[0], state.mass[1]
+    sliding = PAIR8_MU * 2.0 * PAIR8_VN
+    expected, slips = [], []
+    for a in PAIR8_ANGLES:
+        w0 = PAIR8_VN * math.tan(math.radians(a)) / 0.1
+        # i spins +z: its contact point (at +x) moves +y; the slip is along +y, i's
+        # spin adds to it, j's spin about +z adds to it too (its contact point at -x)
+        ref = oblique_contact(e_star, gs, (0.1, mi), (0.2, mj), PAIR8_MU, PAIR8_VN, 0.0,
+                              spin_i=w0, spin_j=0.0)
+        expected.append((ref["dv_t"] / sliding, (ref["spin_i"] - w0) * 0.1 / sliding,
+                         ref["spin_j"] * 0.2 / sliding))
+        slips.append(ref["slip_fraction"])
+    return np.array(expected), slips
 
 
 def test_two_spheres_of_different_radii_and_materials_follow_the_mindlin_contact():
@@ -287,27 +331,13 @@ def test_two_spheres_of_different_radii_and_materials_follow_the_mindlin_contact
     engine's error, 3.6e-3 at 50 steps a contact and 9.7e-4 at 200, falls with the step;
     2.2e-4 at 400, used here; the normal turns by 1e-4 rad).
     An arm or inertia of the wrong sphere, or R_i for R*, moves them by 1e-1 or more."""
-    ri, rj = 0.1, 0.2
-    e_star = hertz_e_star(AL_ALLOY, MG_ALLOY)
-    gs = mindlin_g_star(AL_ALLOY, MG_ALLOY)
-    state = pair8_state()
-    mi, mj = state.mass[0], state.mass[1]
-    m_eff, r_eff = mi * mj / (mi + mj), ri * rj / (ri + rj)
-    dt = 2.868 * (m_eff**2 / (r_eff * e_star**2 * TEST8_VN)) ** 0.2 / 400
-    sim = Simulation(pair8_model(), state, [], gravity=(0, 0, 0), dt=dt)
-    sim.run(int(1e-3 * ri / TEST8_VN / dt) + 800)
+    state, model = pair8_state(), pair8_model()
+    dt, steps = pair8_steps(state, model)
+    sim = Simulation(model, state, [], gravity=(0, 0, 0), dt=dt)
+    sim.run(steps)
     assert sim.contacts() == 0
     own = pair8_rebounds(sim.state.velocity, sim.state.angular_velocity)
-    slips = []
-    for k, a in enumerate(TEST8_ANGLES):
-        w0 = TEST8_VN * math.tan(math.radians(a)) / ri
-        # i spins +z: its contact point (at +x) moves +y; the slip is along +y, i's
-        # spin adds to it, j's spin about +z adds to it too (its contact point at -x)
-        ref = oblique_contact(e_star, gs, (ri, mi), (rj, mj), TEST8_MU, TEST8_VN, 0.0,
-                              spin_i=w0, spin_j=0.0)
-        sliding = TEST8_MU * 2.0 * TEST8_VN
-        expected = (ref["dv_t"] / sliding, (ref["spin_i"] - w0) * ri / sliding,
-                    ref["spin_j"] * rj / sliding)
-        assert own[k] == pytest.approx(expected, abs=1e-3), (a, own[k], expected)
-        slips.append(ref["slip_fraction"])
+    expected, slips = pair8_reference(state)
+    for k, a in enumerate(PAIR8_ANGLES):
+        assert own[k] == pytest.approx(expected[k], abs=1e-3), (a, own[k], expected[k])
     assert slips[0] < 0.05 and slips[-1] == 1.0  # both branches are in the comparison
