@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import time
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
@@ -18,7 +19,7 @@ import demcal
 from demcal.contact.hertz_mindlin import HertzMindlin
 from demcal.contact.rolling import ROLLING_LAWS, laws_for
 from demcal.engine.jit import COMPILE
-from demcal.engine.simulation import time_step
+from demcal.engine.simulation import UnstableSimulationError, time_step
 from demcal.engine.state import ParticleState
 from demcal.engine.triggers import Outcome
 from demcal.errors import ConfigError, config_error_from_validation
@@ -34,6 +35,17 @@ PAPER_SYMBOLS = {
     "e": "wall_restitution", "A2": "wall_static_friction", "A3": "wall_rolling_friction",
     "B1": "restitution", "B2": "static_friction", "B3": "rolling_friction",
 }
+
+# A run that blows up at the default time step is run again from the start at half of it,
+# this many times at most. Velocity Verlet's stability limit shrinks with the damping: at a
+# low restitution (B1 near 0.2, damping ratio near 0.8 for a sphere's rolling mode, and
+# higher where several contacts act on one rotation) a sphere wedged between the wall and
+# its neighbours can sit near the limit at 20 % of the Rayleigh time and grow a
+# step-to-step oscillation of its spin. A stable run never takes this path, so its result
+# and its stored digest do not change.
+STEP_HALVINGS = 2
+
+log = logging.getLogger("demcal.experiments")
 
 # Config fields that say how to run, not what: left out of a run's digest.
 RUN_ONLY = {"engine", "mpi_ranks"}
@@ -222,6 +234,7 @@ class Experiment(ABC):
                               f"{self.config.wall_material!r} is a {self.wall.kind} material; "
                               "a wall material is needed")
         self.grain: Grain = self._grain()
+        self._step_fraction = 1.0  # of the default time step (``_run_stable``)
         self._check()
         self.size = self._size()
         self._check_size(self.size)
@@ -314,7 +327,7 @@ class Experiment(ABC):
             raise ConfigError(f"{self.name}: observers (snapshots, VTK) watch the built-in "
                               f"engine; with engine = {self.config.engine!r} use its dumps")
         t0, c0 = time.perf_counter(), COMPILE.seconds
-        values, n, out, arrays = self._run(params, int(seed), list(observers))
+        values, n, out, arrays = self._run_stable(params, int(seed), list(observers))
         compiled = COMPILE.seconds - c0
         return Result(self.name, values, n, out.time, out.step,
                       time.perf_counter() - t0 - compiled, int(seed), params,
@@ -329,6 +342,27 @@ class Experiment(ABC):
             raise ConfigError(f"replicates = {count}: must be >= 1")
         return [self.run(params, s) for s in run_seeds(seed, count)]
 
+    def _run_stable(self, params: ContactParameters, seed: int, observers: list[Observer]):
+        """``_run``; after an ``UnstableSimulationError`` at the default time step, again at
+        half of it (``STEP_HALVINGS`` times at most). The values carry the step taken
+        (``time_step_s``) and the halvings it needed. A time step set in the config is the
+        user's: it is never changed."""
+        try:
+            for halvings in range(STEP_HALVINGS + 1):
+                self._step_fraction = 0.5 ** halvings
+                try:
+                    values, n, out, arrays = self._run(params, seed, observers)
+                except UnstableSimulationError as err:
+                    if self.config.time_step_s is not None or halvings == STEP_HALVINGS:
+                        raise
+                    log.warning("%s (seed %d): %s; running again at half the time step",
+                                self.name, seed, err)
+                    continue
+                values.update(time_step_s=out.dt, time_step_halvings=halvings)
+                return values, n, out, arrays
+        finally:
+            self._step_fraction = 1.0
+
     @abstractmethod
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]
              ) -> tuple[dict[str, Any], int, Outcome, dict[str, np.ndarray]]:
@@ -339,8 +373,10 @@ class Experiment(ABC):
     def _start(self, params: ContactParameters, state: ParticleState, walls, gravity,
                observers: Sequence[Observer] = (), bounds=None):
         """A run of this set-up on the test's engine, ready for the protocol's verbs."""
-        return self.engine.start(self.model(params), state, walls, gravity,
-                                 self.config.time_step_s, observers, bounds)
+        model, dt = self.model(params), self.config.time_step_s
+        if dt is None and self._step_fraction < 1.0:
+            dt = self._step_fraction * time_step(model, state)[0]
+        return self.engine.start(model, state, walls, gravity, dt, observers, bounds)
 
     def _finish(self, run) -> Outcome:
         return self.engine.finish(run, self.config.mpi_ranks)
