@@ -11,6 +11,8 @@ import pytest
 
 from demcal.calibration import Campaign, CampaignConfig, make_executor
 from demcal.calibration import executors as ex
+from demcal.calibration.particle import ChainMethod
+from demcal.calibration.runner import Runner
 from tests.calibration.stand_in import angle, seeded_pile
 
 CAMPAIGNS = 12
@@ -48,8 +50,8 @@ def seed_effect(monkeypatch):
 def _shared_seeds(monkeypatch) -> None:
     """The broken interval: every pile of the design on one of two seeds (the chain's
     CCD and refinement on common seeds; the bayes runs alternating between two)."""
-    piles, task = Campaign._piles, Campaign._task
-    monkeypatch.setattr(Campaign, "_piles", lambda self, *a, **k: piles(
+    piles, task = ChainMethod._piles, Runner.task
+    monkeypatch.setattr(ChainMethod, "_piles", lambda self, *a, **k: piles(
         self, *a, **{**k, "common": True}))
 
     def shared(self, stage, experiment, params, key, seed_stage=None, config=None):
@@ -57,7 +59,7 @@ def _shared_seeds(monkeypatch) -> None:
             key, seed_stage = ("run", key[1] % 2), "particle"
         return task(self, stage, experiment, params, key, seed_stage, config)
 
-    monkeypatch.setattr(Campaign, "_task", shared)
+    monkeypatch.setattr(Runner, "task", shared)
 
 
 @pytest.mark.slow

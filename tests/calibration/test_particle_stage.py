@@ -5,36 +5,37 @@ centre (against the analytic nearest point of a plane)."""
 import numpy as np
 import pytest
 
-from demcal.calibration.campaign import _collapsed, _Pile, _standing_region
+from demcal.calibration.particle.base import Pile, collapsed
+from demcal.calibration.particle.chain import standing_region
 from demcal.doe.designs import Design, Factor, central_composite, steepest_ascent
 from demcal.rsm import Goal, climb_levels, fit_response_surface, optimise
 
 
-def test_a_pile_without_a_flank_in_some_direction_is_collapsed():
+def test_a_pile_without_a_flank_in_some_direction_iscollapsed():
     standing = {"repose_angle_by_direction_deg": {"x": 21.0, "y": 23.5, "-x": 19.2, "-y": 22.0}}
-    assert not _collapsed(standing)
-    assert _collapsed({"repose_angle_by_direction_deg": {"x": 8.0, "y": 0.0, "-x": 5.0,
+    assert not collapsed(standing)
+    assert collapsed({"repose_angle_by_direction_deg": {"x": 8.0, "y": 0.0, "-x": 5.0,
                                                          "-y": 3.0}})
-    assert _collapsed({**standing, "repose_angle_image_error": "no flank to photograph"})
+    assert collapsed({**standing, "repose_angle_image_error": "no flank to photograph"})
 
 
 def _piles(angles_by_level):
-    return [[_Pile("particle_ascent", {}, j, j, f"{i}-{j}", a, a == 0.0)
+    return [[Pile("particle_ascent", {}, j, j, f"{i}-{j}", a, a == 0.0)
              for j, a in enumerate(level)] for i, level in enumerate(angles_by_level)]
 
 
-def test_the_ccd_moves_off_the_cliff_only_when_its_low_level_collapsed():
+def test_the_ccd_moves_off_the_cliff_only_when_its_low_levelcollapsed():
     path = steepest_ascent([("restitution", 0.15, 0.75), ("static_friction", 0.20, 0.50),
                             ("rolling_friction", 0.02, 0.20)], 5)
     angles = [[0.0, 0.0], [0.0, 19.5], [24.0, 25.0], [30.0, 31.0], [35.0, 36.0]]
     best, factors = climb_levels(path, [np.mean(a) for a in angles], 22.5)
     assert best == 2
-    moved, note = _standing_region(path, _piles(angles), best, factors)
+    moved, note = standing_region(path, _piles(angles), best, factors)
     for f, m, level in zip(factors, moved, path.actual[best], strict=True):
         assert m.high == f.high and m.low == pytest.approx(0.5 * (f.low + level))
     assert "1 of 2 piles of level 2 collapsed" in note
     angles[1] = [18.0, 19.5]
-    assert _standing_region(path, _piles(angles), best, factors) is None
+    assert standing_region(path, _piles(angles), best, factors) is None
 
 
 def _nearest_by_brute_force(surface, target):

@@ -8,7 +8,7 @@ import pytest
 import statsmodels.api as sm
 from scipy import stats
 
-from demcal.calibration.campaign import interval_claims, verification_summary
+from demcal.calibration.particle.base import interval_claims, verification_summary
 from demcal.doe.designs import Factor, central_composite
 from demcal.rsm.model import model_matrix
 from demcal.rsm.refine import (
