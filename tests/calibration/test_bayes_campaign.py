@@ -99,7 +99,7 @@ def test_the_report_shows_the_design_and_the_posterior(stand_in, tmp_path):
     _run(tmp_path)
     text = build_report(tmp_path / "out").read_text()
     for part in ("Bayesian calibration: the sequential design", "The posterior of B1, B2, B3",
-                 "a ridge through the ranges", "effective samples"):
+                 "a ridge through the ranges", "effective samples", "What the tests pin"):
         assert part in text, part
     for fig in ("bayes_runs", "bayes_convergence", "posterior_corner"):
         assert (tmp_path / "out" / "figures" / f"{fig}.png").is_file()
@@ -117,6 +117,10 @@ def test_a_second_response_on_another_parameter_narrows_the_posterior(stand_in, 
     assert two.posterior.ci95["static_friction"][0] <= 0.30 <= \
         two.posterior.ci95["static_friction"][1]
     assert "bulk_density_kg_m3" in two.verification.responses
+    # the identifiability report says the same: B2 pinned once the density is a target
+    once, twice = (r.stages.particle.identifiability.parameters["static_friction"].verdict
+                   for r in (one, two))
+    assert twice == "pinned" and once != "pinned", (once, twice)
 
 
 @pytest.mark.slow

@@ -63,6 +63,40 @@ def test_modulus_needs_poisson_and_axes():
             {"modulus": {"force_n": [10], "deformation_mm": [0.3], "poisson_ratio": 0.3}}, "t"))
 
 
+def test_discharge_and_collision_repeats_reduce_to_targets_with_standard_errors():
+    """A stopwatch-and-scale discharge (mass and time per repeat) gives rates m / t; a
+    pendulum collision (swing angles) gives e = (v_target - v_striker) / v_release with
+    v = sqrt(2 g L (1 - cos angle)), written out here; each reduces to a target whose
+    standard error is the repeats' std / sqrt(n) on n - 1 degrees of freedom."""
+    from demcal.rsm.refine import Target
+
+    m = parse_measurements({
+        "discharge": {"mass_g": [500, 500, 480, 500], "time_s": [2.40, 2.52, 2.31, 2.46],
+                      "silo_diameter_mm": 100, "orifice_diameter_mm": 40,
+                      "fill_height_mm": 120},
+        "collision": {"length_mm": 500, "release_angle_deg": 30,
+                      "target_swing_deg": [20.1, 19.5, 20.6],
+                      "striker_swing_deg": [9.8, 10.5, -1.0]}}, "lab.toml")
+    p = derive_properties(m)
+    rates = np.array([0.5 / 2.40, 0.5 / 2.52, 0.48 / 2.31, 0.5 / 2.46])
+    assert p.discharge_rate.mean == pytest.approx(rates.mean(), rel=1e-12)
+    assert p.discharge_rate.std == pytest.approx(rates.std(ddof=1), rel=1e-12)
+    assert p.discharge_rate.n == 4
+
+    def speed(deg):
+        return np.sign(deg) * np.sqrt(2 * 9.80665 * 0.5 * (1 - np.cos(np.radians(deg))))
+
+    e = (speed(np.array([20.1, 19.5, 20.6])) - speed(np.array([9.8, 10.5, -1.0]))) / speed(30)
+    assert p.particle_restitution.mean == pytest.approx(e.mean(), rel=1e-12)
+    assert p.particle_restitution.n == 3
+    assert m.collision.impact_speed_m_s() == pytest.approx(speed(30), rel=1e-12)
+    for summary, values in ((p.discharge_rate, rates), (p.particle_restitution, e)):
+        target = Target.from_summary(summary.mean, summary.std, summary.n)
+        assert target.standard_error == pytest.approx(values.std(ddof=1) / np.sqrt(values.size),
+                                                      rel=1e-12)
+        assert target.df == values.size - 1
+
+
 @pytest.mark.parametrize(("raw", "needles"), [
     ({"density": {"density_kg_m3": [-3]}}, ["density.density_kg_m3.0 = -3", "greater than 0"]),
     ({"poisson": {"poisson_ratio": [0.2, 0.7]}}, ["poisson.poisson_ratio.1 = 0.7", "0.5"]),
@@ -77,6 +111,16 @@ def test_modulus_needs_poisson_and_axes():
     ({"roll": {"angle_deg": ["steep"]}}, ["roll.angle_deg.0 = 'steep'"]),
     ({"rolling": {"angle_deg": [2]}}, ["rolling: unknown field"]),
     ({"drop": {}}, ["drop.rebound_height_mm: required field is missing"]),
+    ({"discharge": {"rate_g_s": [200], "silo_diameter_mm": 100, "orifice_diameter_mm": 120,
+                    "fill_height_mm": 100}}, ["orifice_diameter_mm 120.0 must be below"]),
+    ({"discharge": {"mass_g": [500], "silo_diameter_mm": 100, "orifice_diameter_mm": 40,
+                    "fill_height_mm": 100}}, ["missing: time_s"]),
+    ({"discharge": {"rate_g_s": [200], "silo_diameter_mm": 100, "orifice_diameter_mm": 40,
+                    "fill_height_mm": 100, "container": "hopper"}}, ["hopper_half_angle_deg"]),
+    ({"collision": {"restitution": [1.4]}}, ["collision.restitution.0 = 1.4"]),
+    ({"collision": {"length_mm": 500, "release_angle_deg": 30, "target_swing_deg": [20, 19],
+                    "striker_swing_deg": [10]}}, ["pair up"]),
+    ({"collision": {"length_mm": 500}}, ["missing: release_angle_deg"]),
 ])
 def test_bad_measurements_name_section_field_and_value(raw, needles):
     with pytest.raises(ConfigError) as info:

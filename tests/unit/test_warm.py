@@ -19,6 +19,7 @@ from demcal.engine.jit import COMPILE
 from demcal.engine.warm import BENCH_KINDS, KINDS, plan, warm_up
 from demcal.errors import ConfigError
 from demcal.experiments import (
+    EXPERIMENTS,
     CylinderLiftReposeTest,
     DropTest,
     InclineRollTest,
@@ -47,6 +48,8 @@ def test_after_the_warm_up_no_bench_test_adds_a_specialisation():
 def test_each_bench_test_names_a_loop_the_warm_up_knows():
     for test in (DropTest, InclineRollTest, InclineSlideTest, CylinderLiftReposeTest):
         assert test.engine_loop in BENCH_KINDS
+    for test in EXPERIMENTS.values():
+        assert test.engine_loop in KINDS
 
 
 def test_a_drop_compiles_no_pair_thread_or_other_law_code(tmp_path):

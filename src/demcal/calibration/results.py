@@ -226,6 +226,26 @@ class Solution(_Part):
     distance_to_centre: float
 
 
+class IdentifiedParameter(_Part):
+    """One parameter's 95 % range among the sets consistent with the targets."""
+
+    range: list[float]  # the range it was searched over
+    interval95: list[float]
+    share_of_range: float
+    verdict: Literal["pinned", "weakly pinned", "free"]
+    value: float  # the calibrated set's
+
+
+class Identifiability(_Part):
+    """Which parameters the bench tests pin (``calibration.particle.identify``)."""
+
+    source: str
+    draws: int
+    parameters: dict[str, IdentifiedParameter]
+    correlations: dict[str, dict[str, float]]
+    sentences: list[str]
+
+
 class ParticleStage(_Part):
     """The particle stage: the climb, the CCD, its fit and ANOVA, the refinement (replicated
     method), the optimum and how well the repose angle pins it. Filled in as it goes: a
@@ -251,6 +271,7 @@ class ParticleStage(_Part):
     solutions: list[Solution] = []
     refinement: Refinement | None = None
     bayes: Bayes | None = None
+    identifiability: Identifiability | None = None
 
 
 class Verification(_Part):

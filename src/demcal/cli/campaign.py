@@ -232,6 +232,10 @@ def _print_campaign(results, out: Path) -> None:
             console.print(f"simulated mean at the set ±{u.half_width_deg:.2f} deg{bound}; "
                           f"with the bench target's uncertainty ±{u.total_half_width_deg:.2f} "
                           f"deg. {u.target_note}")
+    ident = particle.identifiability if particle else None
+    if ident:
+        for sentence in ident.sentences:
+            console.print(sentence, highlight=False)
     if results.protocol:
         console.print(results.protocol["lift_speed_note"])
     lift = particle.lift_speed if particle else None

@@ -34,13 +34,14 @@ _HEADLINE = {"drop": ("rebound_height_mm", "restitution"), "slide": ("slide_angl
                                                      "repose_angle_std_deg",
                                                      "repose_angle_azimuthal_deg", "n_filled"),
              "discharge": ("discharge_rate_kg_s", "discharge_time_s", "bulk_density_kg_m3",
-                           "n_filled")}
+                           "n_filled"),
+             "collision": ("restitution", "restitution_std")}
 
 
 @app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})
 def experiment(
     ctx: typer.Context,
-    name: Annotated[str, typer.Argument(help="drop, slide, roll, repose or discharge.")],
+    name: Annotated[str, typer.Argument(help="drop, slide, roll, repose, discharge or collision.")],
     seed: Annotated[int, typer.Option("--seed", help="Seed of the first replicate.")] = 0,
     replicates: Annotated[int, typer.Option("--replicates", help="Runs with independent "
                                             "seeds spawned from --seed.")] = 1,

@@ -119,8 +119,9 @@ class Simulation:
     skin : the Verlet skin as a fraction of the largest radius; the neighbour and wall lists
         are rebuilt when particles and walls together moved half of it.
     motion_every : steps between evaluations of time-dependent gravity and wall velocities.
-    threads : threads of the parallel kernels (default: numba's, all cores); results are
-        the same bits for any count.
+    threads : threads of the parallel kernels (default: numba's current count,
+        ``numba.get_num_threads()``, all cores unless set lower); results are the same bits
+        for any count.
     bounds : (lower, upper) corners [m]; a free sphere whose centre leaves them is removed
         from the run, as LIGGGHTS drops atoms leaving its box (beans rolling off a plate
         would otherwise fall for ever). Default: no bounds.
@@ -151,7 +152,9 @@ class Simulation:
         most = numba.config.NUMBA_NUM_THREADS
         if threads is not None and not 1 <= threads <= most:
             raise ConfigError(f"threads = {threads}: must be in 1..{most} (this machine)")
-        self.threads = most if threads is None else int(threads)
+        # numba's current count, not its maximum: a campaign's worker (one thread each) and
+        # a caller of numba.set_num_threads keep the count they chose
+        self.threads = numba.get_num_threads() if threads is None else int(threads)
         self._bounds = (np.array([[-np.inf] * 3, [np.inf] * 3]) if bounds is None
                         else np.array(bounds, dtype=float).reshape(2, 3))
         if not np.all(self._bounds[1] > self._bounds[0]):

@@ -220,6 +220,27 @@ class PileTop(Quantity):
                             "compute top all reduce max v_top")
 
 
+@dataclass(frozen=True, eq=False)
+class MassAbove(Quantity):
+    """The mass [kg] of the particles left whose centres lie above the height ``z`` [m] (a
+    clump by its centre on the built-in engine, by its members' shares on LIGGGHTS): what
+    a silo still holds above its orifice plane."""
+
+    z: float
+
+    def value(self, sim, start):
+        s = sim.state
+        free = s.free & (s.position[:, 2] > self.z)  # free: neither a member nor removed
+        c = s.clumps
+        clumps = s.alive() & (c.position[:, 2] > self.z)
+        return float(s.mass[free].sum() + c.mass[clumps].sum())
+
+    def formula(self, deck, label):
+        name = "above_" + f"{self.z:.6e}".replace("-", "m").replace(".", "p").replace("+", "")
+        return deck.variable(name, f"region {name} block INF INF INF INF {_num(self.z)} INF "
+                             "units box", f"variable {name} equal mass(all,{name})")
+
+
 class MovingEnergy(Quantity):
     """Kinetic energy per particle left [J] (a free sphere or a clump), of translation and of
     rotation about horizontal axes (``ParticleState.moving_energy``): what moves a pile,

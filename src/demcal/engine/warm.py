@@ -38,6 +38,7 @@ KINDS: dict[str, tuple[str, bool]] = {
     "pile": ("spheres in a cylinder on a plate (the repose test)", True),
     "bed": ("spheres in a box of planes", True),
     "mesh": ("spheres on a triangle mesh", True),
+    "pair": ("two spheres and no walls (the collision test)", False),
 }
 BENCH_KINDS = ("sphere", "clump", "pile")
 
@@ -80,6 +81,9 @@ def _set_up(kind: str, n: int) -> tuple[ParticleState, list]:
         if n > len(pos):
             pos, rad = _spheres(n), np.full(n, RADIUS)
         return ParticleState.spheres(pos, rad, GRAIN.density), walls
+    if kind == "pair":
+        return ParticleState.spheres([[0.0, 0.0, 0.0], [3 * RADIUS, 0.0, 0.0]], RADIUS,
+                                     GRAIN.density), []
     state = ParticleState.spheres(_spheres(n), RADIUS, GRAIN.density)
     if kind == "bed":
         return state, [floor, *(Plane((s * 0.05, 0.0, 0.0), (-s, 0.0, 0.0), WALL.name)

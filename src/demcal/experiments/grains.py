@@ -11,12 +11,14 @@ members overlaps a sphere placed before (seeded).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
 from demcal.engine.clumps import ClumpTemplate, quaternion_from_matrix, rotation_matrices
 from demcal.engine.insertion import (
+    CylinderRegion,
     SizeDistribution,
     insert_clumps,
     insert_spheres,
@@ -120,6 +122,35 @@ def insert(grain: Grain, region, sizes: SizeDistribution, seed: int,
     centre, turn, diameter = insert_clumps(region, grain.centers, grain.radii, sizes, seed,
                                            avoid)
     return Bodies(grain, centre, turn, diameter)
+
+
+def pour(grain: Grain, sizes: SizeDistribution, radius: float, level: float, column: float,
+         rounds: int, seed: int, settle: Callable[[Bodies, float, int], Bodies],
+         floor: float = 0.0) -> tuple[Bodies, int]:
+    """Fill a vertical container of ``radius`` [m] about the z axis to ``level`` [m] as a
+    bench user does: pour a column of grains ``column`` [m] high on the bed (or from
+    ``floor``), let it settle (``settle(bed, column_top, round)`` runs the container's
+    walls and returns the grains left), strike off the grains whose centres lie above
+    ``level``, and pour again while the bed's top is more than a grain below it, up to
+    ``rounds``. Returns the bed and the rounds it took."""
+    reach = grain.bounding_radius * sizes.largest  # a grain's largest half-extent
+    margin = 1.01 * float(grain.radii.max()) * sizes.largest  # from the wall
+    rng = np.random.SeedSequence(seed)
+    bed = Bodies.empty(grain)
+    top = 0.0
+    for k in range(1, rounds + 1):
+        base = max(top, floor)
+        poured = insert(grain, CylinderRegion((0.0, 0.0, base), radius - margin, column),
+                        sizes, seed=int(rng.spawn(1)[0].generate_state(1)[0]),
+                        avoid=bed.spheres() if bed.n else None)
+        bed = settle(bed.join(poured), base + column, k)
+        bed = bed.select(bed.center[:, 2] <= level)  # strike off
+        top = float(bed.tops().max()) if bed.n else 0.0
+        if top >= level - 2 * reach:
+            return bed, k
+    raise DemcalError(f"the bed reached {top * 1e3:.1f} mm of the {level * 1e3:.1f} mm to "
+                      f"fill after {rounds} pouring rounds; raise max_fill_rounds or "
+                      "fill_column")
 
 
 def _rigid_fit(body: np.ndarray, world: np.ndarray):

@@ -34,7 +34,7 @@ import numpy as np
 from pydantic import Field
 
 from demcal import units
-from demcal.engine.insertion import CylinderRegion, SizeDistribution
+from demcal.engine.insertion import SizeDistribution
 from demcal.engine.triggers import Elapsed, Outcome, PileTop
 from demcal.errors import ConfigError, DemcalError
 from demcal.experiments.angle import azimuthal_repose_angle, repose_angle
@@ -45,7 +45,7 @@ from demcal.experiments.base import (
     Observer,
     RunSize,
 )
-from demcal.experiments.grains import Bodies, insert
+from demcal.experiments.grains import Bodies, pour
 from demcal.geometry.walls import Cylinder, Plate
 
 G = 9.81
@@ -92,7 +92,11 @@ class CylinderLiftReposeTest(Experiment):
         c = self.config
         density = self.particle.density
 
-        def settle_fill(bed, sleeve, top, rounds):
+        reach = self.grain.bounding_radius * self._sizes().largest
+
+        def settle_fill(bed, top, rounds):
+            sleeve = Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), cylinder.radius,
+                              top + 2 * reach, self.wall.name)
             run = self._start(params, bed.state(density), [self._plate(), sleeve],
                               (0.0, 0.0, -G), observers, bounds=self._bounds(top))
             self._settle(run, "fill")
@@ -100,8 +104,13 @@ class CylinderLiftReposeTest(Experiment):
             self._check_settled(out, "fill", f"while filling (round {rounds})")
             return bed.placed(out.position, out.radius)
 
-        bed, rounds = self._fill(seed, settle_fill)
         cylinder = self._cylinder()
+        try:
+            bed, rounds = pour(self.grain, self._sizes(), cylinder.radius, cylinder.height,
+                               c.fill_column * cylinder.height, c.max_fill_rounds, seed,
+                               settle_fill)
+        except DemcalError as err:
+            raise DemcalError(f"repose: {err}") from None
         run = self._start(params, bed.state(density), [self._plate(), cylinder],
                           (0.0, 0.0, -G), observers, bounds=self._bounds(cylinder.height))
         check = max(int(CHECK_EVERY_S / run.dt), 1)
@@ -158,55 +167,13 @@ class CylinderLiftReposeTest(Experiment):
     # ------------------------------------------------------------------ stages
 
     def _sizes(self) -> SizeDistribution:
-        """The grains' equal-volume diameters: the config's, else the record's measured
-        ones, else its mean and std."""
-        c, shape = self.config, self.particle.particle
-        if c.diameter_mm is None and c.diameter_std_mm is None and shape.diameters:
-            return SizeDistribution.measured(shape.diameters)
-        d = c.diameter_mm * units.MM if c.diameter_mm else shape.diameter
-        std = (c.diameter_std_mm * units.MM if c.diameter_std_mm is not None
-               else shape.diameter_std or 0.0)
-        if std > 0 and d - 2.0 * std <= 0:
-            raise ConfigError(f"repose config: diameter_std_mm = {std / units.MM:.4g}: the "
-                              f"sizes, drawn within 2 standard deviations of the mean "
-                              f"{d / units.MM:.4g} mm, must stay positive (std below "
-                              f"{d / units.MM / 2:.4g} mm)")
-        return SizeDistribution.normal(d, std, clip=2.0) if std > 0 else \
-            SizeDistribution.constant(d)
+        c = self.config
+        return sizes_of(self.particle.particle, c.diameter_mm, c.diameter_std_mm, self.name)
 
     def _cylinder(self) -> Cylinder:
         c = self.config
         return Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 0.5 * c.cylinder_diameter_mm * units.MM,
                         c.cylinder_height_mm * units.MM, self.wall.name)
-
-    def _fill(self, seed, settle):
-        """Pour columns into a sleeve until the bed reaches the rim; strike off the grains
-        whose centres lie above it. ``settle(bed, sleeve, top, round)`` settles a poured bed
-        on an engine and returns the grains left in the box."""
-        c = self.config
-        r_cyl, h_cyl = self._cylinder().radius, self._cylinder().height
-        sizes, grain = self._sizes(), self.grain
-        reach = grain.bounding_radius * sizes.largest  # a grain's largest half-extent
-        margin = 1.01 * float(grain.radii.max()) * sizes.largest  # from the sleeve
-        rng = np.random.SeedSequence(seed)
-        bed = Bodies.empty(grain)
-        top = 0.0
-        for rounds in range(1, c.max_fill_rounds + 1):
-            column = CylinderRegion((0.0, 0.0, top), r_cyl - margin, c.fill_column * h_cyl)
-            poured = insert(grain, column, sizes,
-                            seed=int(rng.spawn(1)[0].generate_state(1)[0]),
-                            avoid=bed.spheres() if bed.n else None)
-            bed = bed.join(poured)
-            sleeve = Cylinder((0.0, 0.0, 0.0), (0.0, 0.0, 1.0), r_cyl,
-                              top + c.fill_column * h_cyl + 2 * reach, self.wall.name)
-            bed = settle(bed, sleeve, top + c.fill_column * h_cyl, rounds)
-            bed = bed.select(bed.center[:, 2] <= h_cyl)  # strike off
-            top = float(bed.tops().max()) if bed.n else 0.0
-            if top >= h_cyl - 2 * reach:
-                return bed, rounds
-        raise DemcalError(f"repose: the bed reached {top / units.MM:.1f} mm of the "
-                          f"{c.cylinder_height_mm} mm cylinder after max_fill_rounds = "
-                          f"{c.max_fill_rounds}; raise it or fill_column")
 
     def _measure(self, position: np.ndarray, radius: np.ndarray, bed: Bodies):
         """The angle of the settled pile on its spheres' tops (a clump's members are its
@@ -265,3 +232,21 @@ class CylinderLiftReposeTest(Experiment):
     def _bounds(self, height: float):
         half = 0.5 * self.config.plate_size_mm * units.MM + 0.02
         return ((-half, -half, -0.02), (half, half, height + 0.2))
+
+
+def sizes_of(shape, diameter_mm: float | None, diameter_std_mm: float | None,
+             test: str) -> SizeDistribution:
+    """A test's equal-volume grain diameters: the config's (``diameter_mm``,
+    ``diameter_std_mm``), else the record's measured ones, else its mean and std."""
+    if diameter_mm is None and diameter_std_mm is None and shape.diameters:
+        return SizeDistribution.measured(shape.diameters)
+    d = diameter_mm * units.MM if diameter_mm else shape.diameter
+    std = (diameter_std_mm * units.MM if diameter_std_mm is not None
+           else shape.diameter_std or 0.0)
+    if std > 0 and d - 2.0 * std <= 0:
+        raise ConfigError(f"{test} config: diameter_std_mm = {std / units.MM:.4g}: the "
+                          f"sizes, drawn within 2 standard deviations of the mean "
+                          f"{d / units.MM:.4g} mm, must stay positive (std below "
+                          f"{d / units.MM / 2:.4g} mm)")
+    return SizeDistribution.normal(d, std, clip=2.0) if std > 0 else \
+        SizeDistribution.constant(d)

@@ -192,14 +192,45 @@ class Mesh(Wall):
     def cylinder(cls, base, radius: float, height: float, material: str, segments: int = 48,
                  velocity: Velocity = (0.0, 0.0, 0.0)) -> Mesh:
         """The lateral surface of a vertical cylinder as ``segments`` x 2 triangles."""
+        return cls._ring_band(base, radius, radius, height, material, segments, velocity)
+
+    @classmethod
+    def annulus(cls, center, inner: float, outer: float, material: str, segments: int = 96,
+                velocity: Velocity = (0.0, 0.0, 0.0)) -> Mesh:
+        """A horizontal ring from radius ``inner`` to ``outer`` [m] about ``center``: a flat
+        bottom with a circular orifice, as ``segments`` x 2 triangles (the inner polygon's
+        area is that of the circle to sin(2 pi / n) n / (2 pi): 0.9993 at 96)."""
+        if not 0 < inner < outer:
+            raise ConfigError(f"Mesh.annulus: radii {inner:g} and {outer:g} m: need "
+                              "0 < inner < outer")
+        return cls._ring_band(center, inner, outer, 0.0, material, segments, velocity)
+
+    @classmethod
+    def frustum(cls, base, bottom: float, top: float, height: float, material: str,
+                segments: int = 96, velocity: Velocity = (0.0, 0.0, 0.0)) -> Mesh:
+        """The lateral surface of a vertical cone frustum rising ``height`` [m] from radius
+        ``bottom`` at ``base`` to ``top``: a conical hopper whose orifice is the bottom
+        circle."""
+        if not (bottom > 0 and top > 0 and height > 0):
+            raise ConfigError(f"Mesh.frustum: radii {bottom:g}, {top:g} and height "
+                              f"{height:g} m: must be > 0")
+        return cls._ring_band(base, bottom, top, height, material, segments, velocity)
+
+    @classmethod
+    def _ring_band(cls, base, r0: float, r1: float, rise: float, material: str,
+                   segments: int, velocity: Velocity) -> Mesh:
+        """Triangles between a circle of radius ``r0`` at ``base`` and one of ``r1`` at
+        ``rise`` above it (a ring when ``rise`` is 0)."""
+        if segments < 3:
+            raise ConfigError(f"segments = {segments}: need at least 3")
         a = 2 * np.pi * np.arange(segments) / segments
-        ring = np.column_stack([radius * np.cos(a), radius * np.sin(a), np.zeros(segments)])
-        vertices = np.concatenate([ring, ring + np.array([0, 0, height])]) + np.asarray(base, float)
+        circle = np.column_stack([np.cos(a), np.sin(a), np.zeros(segments)])
+        vertices = np.concatenate([r0 * circle, r1 * circle + np.array([0.0, 0.0, rise])])
         k = np.arange(segments)
         nxt = (k + 1) % segments
         faces = np.concatenate([np.column_stack([k, nxt, k + segments]),
                                 np.column_stack([nxt, nxt + segments, k + segments])])
-        return cls(vertices, faces, material, velocity)
+        return cls(vertices + np.asarray(base, float), faces, material, velocity)
 
     @classmethod
     def rectangle(cls, center, size, material: str,

@@ -47,6 +47,10 @@ QUANTITIES: dict[str, Display] = {
     "roll_angle": Display("Roll angle", "°", "deg", 1 / units.DEG, "bench"),
     "rolling_friction": Display("Rolling friction (wall, bench)", "-", "", _ONE, "tan α_r"),
     "repose_angle": Display("Repose angle (cylinder lift)", "°", "deg", 1 / units.DEG, "bench"),
+    "discharge_rate": Display("Discharge rate (orifice)", "g/s", "g_s", 1 / units.G,
+                              "bench: rate, or mass / time"),
+    "particle_restitution": Display("Restitution (grain on grain, bench)", "-", "", _ONE,
+                                    "pendulums: (v₂' − v₁') / v₁"),
 }
 
 

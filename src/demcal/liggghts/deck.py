@@ -204,6 +204,7 @@ class Deck:
         self._moving: set[int] = set()  # walls with a move/mesh fix now
         self._energy = False  # the settle energy's computes are defined
         self._computes: set[str] = set()
+        self._variables: set[str] = set()  # equal-style variables defined (``variable``)
         self._required: set[str] = set()
         self._frozen: dict[tuple, str] = {}  # (label, AtStart) -> its variable
         self._thermo = ["step", "atoms"]
@@ -482,6 +483,14 @@ class Deck:
             self.lines += list(lines)
             self.thermo(f"c_{name}")
         return f"c_{name}"
+
+    def variable(self, name: str, *lines: str) -> str:
+        """Define the equal-style variable ``name`` by ``lines`` once (a group function,
+        current whenever it is read); returns ``v_name``."""
+        if name not in self._variables:
+            self._variables.add(name)
+            self.lines += list(lines)
+        return f"v_{name}"
 
     def settle(self, energy_per_particle: float, every: int, cap_steps: int, label: str,
                required: bool = False) -> None:

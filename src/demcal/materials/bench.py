@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, fields
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import numpy as np
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError, model_validator
@@ -201,6 +201,78 @@ class AngleTest(_Test):
     angle_deg: AngleList
 
 
+class DischargeBench(_Test):
+    """Orifice discharge: each repeat's mass flow rate (``rate_g_s``, a scale logging the
+    mass), or a discharged mass and its stopwatch time (``mass_g``, ``time_s``), with the
+    set-up the simulation must match."""
+
+    rate_g_s: PositiveList | None = None
+    mass_g: PositiveList | None = None
+    time_s: PositiveList | None = None
+    container: Literal["flat", "hopper"] = "flat"
+    silo_diameter_mm: PositiveScalar
+    orifice_diameter_mm: PositiveScalar
+    fill_height_mm: PositiveScalar
+    hopper_half_angle_deg: Annotated[float, BeforeValidator(_as_scalar),
+                                     Field(gt=0, lt=80)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> DischargeBench:
+        self._one_form("rate_g_s", ("mass_g", "time_s"))
+        if self.orifice_diameter_mm >= self.silo_diameter_mm:
+            raise ValueError(f"orifice_diameter_mm {self.orifice_diameter_mm} must be below "
+                             f"silo_diameter_mm {self.silo_diameter_mm}")
+        if (self.container == "hopper") != (self.hopper_half_angle_deg is not None):
+            raise ValueError("hopper_half_angle_deg is the hopper's: give it with container "
+                             "= \"hopper\" and only then")
+        return self
+
+
+class CollisionBench(_Test):
+    """Two grains as pendulums, one released to strike the other at rest: each repeat's
+    restitution read from video (``restitution``), or the swings: threads of ``length_mm``,
+    the striker released at ``release_angle_deg``, the target's swing after
+    (``target_swing_deg``) and the striker's (``striker_swing_deg``, negative when it
+    swings back). e = (v_target - v_striker) / v_release, v = sqrt(2 g L (1 - cos angle))
+    with the sign of the swing."""
+
+    restitution: Annotated[list[Annotated[float, Field(ge=-1, le=1, allow_inf_nan=False)]],
+                           BeforeValidator(_as_list), Field(min_length=1)] | None = None
+    length_mm: PositiveScalar | None = None
+    release_angle_deg: PositiveScalar | None = None
+    target_swing_deg: AngleList | None = None
+    striker_swing_deg: Annotated[
+        list[Annotated[float, Field(gt=-90, lt=90, allow_inf_nan=False)]],
+        BeforeValidator(_as_list), Field(min_length=1)] | None = None
+
+    @model_validator(mode="after")
+    def _check(self) -> CollisionBench:
+        raw = ("length_mm", "release_angle_deg", "target_swing_deg", "striker_swing_deg")
+        given = [n for n in raw if getattr(self, n) is not None]
+        if self.restitution is not None and given:
+            raise ValueError(f"give either restitution or the swings {raw}, not both")
+        if self.restitution is None and len(given) != len(raw):
+            raise ValueError(f"give restitution, or all of the swings {raw} (missing: "
+                             f"{', '.join(n for n in raw if n not in given)})")
+        self._same_length("target_swing_deg", "striker_swing_deg")
+        if self.release_angle_deg is not None and self.release_angle_deg >= 90:
+            raise ValueError(f"release_angle_deg {self.release_angle_deg}: must be below 90")
+        return self
+
+    def impact_speed_m_s(self) -> float | None:
+        """The striker's speed at impact, from the release (None: not given)."""
+        if self.length_mm is None:
+            return None
+        return float(_swing_speed(self.length_mm * units.MM,
+                                  np.radians(self.release_angle_deg)))
+
+
+def _swing_speed(length: float, angle) -> np.ndarray:
+    """A pendulum's speed at the bottom of a swing reaching ``angle`` [rad] (signed)."""
+    angle = np.asarray(angle, dtype=float)
+    return np.sign(angle) * np.sqrt(2.0 * 9.80665 * length * (1.0 - np.cos(angle)))
+
+
 class BenchMeasurements(BaseModel):
     """Every bench test of one material; each table optional."""
 
@@ -220,6 +292,8 @@ class BenchMeasurements(BaseModel):
     slide: AngleTest | None = None
     roll: AngleTest | None = None
     repose: AngleTest | None = None  # cylinder-lift angle of repose on the plate
+    discharge: DischargeBench | None = None
+    collision: CollisionBench | None = None  # particle-particle, as pendulums
     source: Source | None = None
 
 
@@ -292,6 +366,8 @@ class MaterialProperties:
     roll_angle: Summary | None = None
     rolling_friction: Summary | None = None
     repose_angle: Summary | None = None
+    discharge_rate: Summary | None = None
+    particle_restitution: Summary | None = None
     source: Source | None = None
     equivalent_diameters: tuple[float, ...] | None = None  # per grain, when measured so
 
@@ -412,6 +488,21 @@ def derive_properties(m: BenchMeasurements) -> MaterialProperties:
             out[coeff_key] = Summary.of(eq.friction_from_angle(a))
     if m.repose is not None:
         out["repose_angle"] = Summary.of(np.array(m.repose.angle_deg) * units.DEG)
+    if m.discharge is not None:
+        d = m.discharge
+        rate = (np.array(d.rate_g_s) * units.G if d.rate_g_s is not None else
+                np.array(d.mass_g) * units.G / np.array(d.time_s))
+        out["discharge_rate"] = Summary.of(rate)
+    if m.collision is not None:
+        c = m.collision
+        if c.restitution is not None:
+            e = np.array(c.restitution)
+        else:
+            length, release = c.length_mm * units.MM, np.radians(c.release_angle_deg)
+            e = ((_swing_speed(length, np.radians(c.target_swing_deg))
+                  - _swing_speed(length, np.radians(c.striker_swing_deg)))
+                 / _swing_speed(length, release))
+        out["particle_restitution"] = Summary.of(e)
     return MaterialProperties(name=m.name, display_name=m.display_name,
                               wall_material=m.wall_material, source=m.source, **out)
 

@@ -146,6 +146,10 @@ def _claims(page: Page, data: CampaignData) -> None:
                  f"{u.scatter_deg:.2f}°) could state less than ± "
                  f"{u.information_bound_deg:.2f}°. ")
     page.text(text + html.escape(u.target_note))
+    ident = particle.identifiability
+    if ident is not None:
+        page.text("<b>What the tests pin</b> (from " + html.escape(ident.source) + "): "
+                  + " ".join(html.escape(s) for s in ident.sentences))
     lift = particle.lift_speed
     if lift is not None:
         parts = [f"at {s.factor:g}× ({s.lift_speed_m_s:g} m/s) the angle moves by "

@@ -23,6 +23,7 @@ from demcal.calibration.particle.base import (
     response,
     target_record,
 )
+from demcal.calibration.particle.identify import identifiability
 from demcal.calibration.runner import CampaignError
 from demcal.doe.designs import Factor
 from demcal.errors import ConfigError
@@ -101,6 +102,11 @@ class BayesMethod(ParticleMethod):
                                    {r.name: r.target for r in responses if r.name !=
                                     self.angle_key})
         posterior = self._posterior(res.posterior, factors)
+        draws = np.column_stack([f.decode(res.posterior.samples[:, j])
+                                 for j, f in enumerate(factors)])
+        identified = identifiability(factors, draws, found, "the posterior's draws",
+                                     "the point nearest the centre of the ranges where the "
+                                     "surrogate meets every target")
         j = names.index("rolling_friction")
         ci = res.posterior.ci95[j]
         t = responses[a].target
@@ -134,6 +140,7 @@ class BayesMethod(ParticleMethod):
                              "where the surrogate's mean of every response meets its target, "
                              "as the paper chose on its quadratic",
             "uncertainty": uncertainty, "lift_speed": lift,
+            "identifiability": identified,
             "simulations": len(self.design_runs) + len(verification["digests"]),
             "bayes": {
                 "initial": p.initial, "batch": batch, "budget": p.simulation_budget,

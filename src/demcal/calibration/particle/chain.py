@@ -22,6 +22,7 @@ from demcal.calibration.particle.base import (
     interval_claims,
     target_record,
 )
+from demcal.calibration.particle.identify import consistent_sets, identifiability
 from demcal.calibration.runner import CampaignError
 from demcal.doe.designs import Design, Factor, central_composite, steepest_ascent
 from demcal.errors import ConfigError
@@ -125,6 +126,13 @@ class ChainMethod(ParticleMethod):
             sum(1 for r in piles if not r["collapsed"])))
         lift = self.lift_speed_check(params, verification, gradient(
             surface.predict, best_point.coded), factors, uncertainty)
+        region = [Factor(f.name, float(f.decode(-alpha)), float(f.decode(alpha)))
+                  for f in factors]
+        identified = identifiability(
+            region, consistent_sets(surface, factors, target, bounds, self.config.seed),
+            found, "the points of the design region where the fitted quadratic meets the "
+            "target within the 95 % interval of fit and target",
+            "the chain's choice, the point nearest the design centre")
         log.info("particle: optimum %s (model %.3f deg); verified %.3f deg (95 %% CI "
                  "%.2f-%.2f), mean relative error %.2f %%", found, best_point.responses[0],
                  verification["mean_deg"], *verification["ci95_deg"],
@@ -145,6 +153,7 @@ class ChainMethod(ParticleMethod):
                   "solution_rule": "the point of the target contour nearest the design "
                                    "centre (coded units), as the paper chose",
                   "uncertainty": uncertainty, "lift_speed": lift,
+                  "identifiability": identified,
                   "simulations": len(self.design_runs) + len(verification["digests"]),
                   "solutions": [{"actual": sol.actual, "coded": sol.coded.tolist(),
                                  "predicted_deg": sol.responses[0],
