@@ -138,7 +138,8 @@ CASES = [
     C("properties-write-under-file", "properties --write-material {s}/a_file/m.toml",
       "not a folder"),
     # ------------------------------------------------------------- experiment: names, options
-    C("experiment-unknown", "experiment fly", "allowed: drop, slide, roll, repose, discharge, collision"),
+    C("experiment-unknown", "experiment fly",
+      "allowed: drop, slide, roll, repose, discharge, collision"),
     C("experiment-seed-negative", "experiment drop --seed -1", "--seed -1"),
     C("experiment-replicates-0", "experiment drop --replicates 0", "--replicates 0"),
     C("experiment-replicates-huge", "experiment drop --replicates 1000000000",

@@ -110,7 +110,8 @@ def test_experiment_table_and_config_options():
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (["experiment", "fly"], "experiment 'fly': unknown (allowed: drop, slide, roll, repose)"),
+    (["experiment", "fly"],
+     "experiment 'fly': unknown (allowed: drop, slide, roll, repose, discharge, collision)"),
     (["experiment", "drop", "--e", "1.5"], "wall_restitution = 1.5"),
     (["experiment", "drop", "--e", "high"], "--e 'high': must be a number"),
     (["experiment", "drop", "--colour", "red"], "option --colour: unknown for drop"),

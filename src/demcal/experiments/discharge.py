@@ -111,11 +111,9 @@ class DischargeTest(Experiment):
                     f"{c.settle_cap_s} s; raise settle_cap_s or check the parameters")
             return bed.placed(out.position, out.radius)
 
-        try:
-            bed, rounds = pour(self.grain, sizes, radius, level, c.fill_column * level,
-                               c.max_fill_rounds, seed, settle_fill, floor=self._cone_height())
-        except DemcalError as err:
-            raise DemcalError(f"discharge: {err}") from None
+        bed, rounds = pour(self.grain, sizes, radius, level, c.fill_column * level,
+                           c.max_fill_rounds, seed, settle_fill, floor=self._cone_height(),
+                           test=self.name)
         mass = float(bed.mass(density).sum())
         walls = self._walls(level + 2 * reach)
         run = self._start(params, bed.state(density), walls, (0.0, 0.0, -G), observers,

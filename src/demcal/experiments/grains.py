@@ -126,13 +126,14 @@ def insert(grain: Grain, region, sizes: SizeDistribution, seed: int,
 
 def pour(grain: Grain, sizes: SizeDistribution, radius: float, level: float, column: float,
          rounds: int, seed: int, settle: Callable[[Bodies, float, int], Bodies],
-         floor: float = 0.0) -> tuple[Bodies, int]:
+         floor: float = 0.0, test: str = "fill") -> tuple[Bodies, int]:
     """Fill a vertical container of ``radius`` [m] about the z axis to ``level`` [m] as a
     bench user does: pour a column of grains ``column`` [m] high on the bed (or from
     ``floor``), let it settle (``settle(bed, column_top, round)`` runs the container's
     walls and returns the grains left), strike off the grains whose centres lie above
     ``level``, and pour again while the bed's top is more than a grain below it, up to
-    ``rounds``. Returns the bed and the rounds it took."""
+    ``rounds``. Returns the bed and the rounds it took; ``test`` names the bench test in
+    the error of a bed that stays short."""
     reach = grain.bounding_radius * sizes.largest  # a grain's largest half-extent
     margin = 1.01 * float(grain.radii.max()) * sizes.largest  # from the wall
     rng = np.random.SeedSequence(seed)
@@ -148,9 +149,9 @@ def pour(grain: Grain, sizes: SizeDistribution, radius: float, level: float, col
         top = float(bed.tops().max()) if bed.n else 0.0
         if top >= level - 2 * reach:
             return bed, k
-    raise DemcalError(f"the bed reached {top * 1e3:.1f} mm of the {level * 1e3:.1f} mm to "
-                      f"fill after {rounds} pouring rounds; raise max_fill_rounds or "
-                      "fill_column")
+    raise DemcalError(f"{test}: the bed reached {top * 1e3:.1f} mm of the "
+                      f"{level * 1e3:.1f} mm to fill after {rounds} pouring rounds; raise "
+                      "max_fill_rounds or fill_column")
 
 
 def _rigid_fit(body: np.ndarray, world: np.ndarray):

@@ -105,12 +105,9 @@ class CylinderLiftReposeTest(Experiment):
             return bed.placed(out.position, out.radius)
 
         cylinder = self._cylinder()
-        try:
-            bed, rounds = pour(self.grain, self._sizes(), cylinder.radius, cylinder.height,
-                               c.fill_column * cylinder.height, c.max_fill_rounds, seed,
-                               settle_fill)
-        except DemcalError as err:
-            raise DemcalError(f"repose: {err}") from None
+        bed, rounds = pour(self.grain, self._sizes(), cylinder.radius, cylinder.height,
+                           c.fill_column * cylinder.height, c.max_fill_rounds, seed,
+                           settle_fill, test=self.name)
         run = self._start(params, bed.state(density), [self._plate(), cylinder],
                           (0.0, 0.0, -G), observers, bounds=self._bounds(cylinder.height))
         check = max(int(CHECK_EVERY_S / run.dt), 1)
