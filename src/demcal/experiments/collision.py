@@ -21,6 +21,7 @@ offsets' spread lowers the mean below the contact's e by about (1 + e) <b^2> / (
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Annotated
 
@@ -90,7 +91,7 @@ class CollisionTest(Experiment):
                   "restitution_by_collision": e.tolist(),
                   "offset_by_collision_mm": (np.hypot(*offsets.T) / units.MM).tolist(),
                   "impact_speed_m_s": c.impact_speed_m_s, "collisions": int(e.size)}
-        return values, 2 * self.grain.size, _with_steps(out, steps), {}
+        return values, 2 * self.grain.size, dataclasses.replace(out, step=steps), {}
 
     def _centre_velocities(self, bodies: Bodies, out) -> tuple[np.ndarray, np.ndarray]:
         """Each grain's mass-centre velocity from its members' final velocities."""
@@ -153,8 +154,3 @@ def _rigid_velocity(r: np.ndarray, v: np.ndarray) -> np.ndarray:
     sol = np.linalg.lstsq(np.vstack(rows), v.reshape(-1), rcond=None)[0]
     return sol[:3]
 
-
-def _with_steps(out, steps: int):
-    import dataclasses
-
-    return dataclasses.replace(out, step=steps)

@@ -92,8 +92,7 @@ class DischargeTest(Experiment):
     def _run(self, params: ContactParameters, seed: int, observers: list[Observer]):
         c = self.config
         density = self.particle.density
-        sizes = self._sizes()
-        reach = self.grain.bounding_radius * sizes.largest
+        sizes, reach = self._sizes(), self._reach()
         radius = 0.5 * c.silo_diameter_mm * units.MM
         level = c.fill_height_mm * units.MM
 
@@ -123,7 +122,7 @@ class DischargeTest(Experiment):
         held = MassAbove(0.0)
         run.record("discharge", (held,), every)
         run.set_wall_velocity(gate, (c.gate_speed_m_s, 0.0, 0.0))
-        run.run(max(int(self._gate_travel() / c.gate_speed_m_s / run.dt), 1))
+        run.run(max(int(self._gate_side() / c.gate_speed_m_s / run.dt), 1))  # clear
         run.set_wall_velocity(gate, (0.0, 0.0, 0.0))
         timed = self._timed_mass(mass)
         share = max(c.fit_to, timed / mass)
@@ -192,7 +191,7 @@ class DischargeTest(Experiment):
 
     def _check(self) -> None:
         c = self.config
-        largest = 2.0 * self.grain.bounding_radius * self._sizes().largest / units.MM
+        largest = 2.0 * self._reach() / units.MM
         if c.orifice_diameter_mm >= c.silo_diameter_mm:
             raise ConfigError(f"discharge config: orifice_diameter_mm = "
                               f"{c.orifice_diameter_mm} must be below silo_diameter_mm = "
@@ -244,7 +243,7 @@ class DischargeTest(Experiment):
         to ``height`` [m], and the gate under the orifice (last)."""
         c = self.config
         r1, r0 = 0.5 * c.silo_diameter_mm * units.MM, 0.5 * c.orifice_diameter_mm * units.MM
-        reach = self.grain.bounding_radius * self._sizes().largest
+        reach = self._reach()
         name = self.wall.name
         h = self._cone_height()
         bottom = (Mesh.annulus((0.0, 0.0, 0.0), r0, r1 + reach, name) if h == 0.0 else
@@ -255,19 +254,19 @@ class DischargeTest(Experiment):
         gate = Plate((0.0, 0.0, -gap), (0.0, 0.0, 1.0), (1.0, 0.0, 0.0), (side, side), name)
         return [bottom, silo, gate]
 
-    def _gate_side(self) -> float:
-        """The square gate's side [m]: the orifice and two grain reaches each way."""
-        reach = self.grain.bounding_radius * self._sizes().largest
-        return 2.0 * (0.5 * self.config.orifice_diameter_mm * units.MM) + 4.0 * reach
+    def _reach(self) -> float:
+        """A grain's largest half-extent [m], at the largest size."""
+        return self.grain.bounding_radius * self._sizes().largest
 
-    def _gate_travel(self) -> float:
-        """How far the gate slides [m]: its own side, clear of the orifice."""
-        return self._gate_side()
+    def _gate_side(self) -> float:
+        """The square gate's side [m], the orifice and two grain reaches each way: also
+        how far it slides to clear the orifice."""
+        return self.config.orifice_diameter_mm * units.MM + 4.0 * self._reach()
 
     def _bounds(self, height: float):
         """The run's box: the silo and the opened gate; grains that fall 4 grain radii
         below the orifice plane leave."""
         c = self.config
         half = max(0.5 * c.silo_diameter_mm * units.MM, 1.5 * self._gate_side()) + 0.02
-        floor = 4.0 * self.grain.bounding_radius * self._sizes().largest
+        floor = 4.0 * self._reach()
         return ((-half, -half, -floor), (half, half, height + 0.05))
