@@ -36,12 +36,11 @@ from demcal.errors import ConfigError, DemcalError
 from demcal.experiments.base import (
     ContactParameters,
     Experiment,
-    ExperimentConfig,
     Observer,
     RunSize,
 )
 from demcal.experiments.grains import pour
-from demcal.experiments.repose import CHECK_EVERY_S, G, sizes_of
+from demcal.experiments.repose import CHECK_EVERY_S, G, PouredConfig, sizes_of
 from demcal.geometry.walls import Cylinder, Mesh, Plate
 
 BATCHES = 5  # consecutive parts of the fitted window whose slopes give the rate's interval
@@ -52,7 +51,7 @@ class DischargeStalledError(DemcalError):
     """The flow stopped (a clog) before the share of the bed the rate needs had left."""
 
 
-class DischargeConfig(ExperimentConfig):
+class DischargeConfig(PouredConfig):
     """A bench silo for SN29's 7.1 mm beans: 100 mm wide, filled 120 mm deep, a 40 mm
     orifice (5.6 grains: well above the sizes that clog). The rate is fitted from 10 to 50
     % of the bed out: past about 60 % the bed of a flat silo this shallow runs down into
@@ -63,12 +62,7 @@ class DischargeConfig(ExperimentConfig):
     fill_height_mm: Annotated[float, Field(gt=0, le=5000)] = 120.0
     orifice_diameter_mm: Annotated[float, Field(gt=0, le=1000)] = 40.0
     hopper_half_angle_deg: Annotated[float, Field(gt=0, lt=80)] = 30.0
-    diameter_mm: Annotated[float, Field(gt=0, le=100)] | None = None
-    diameter_std_mm: Annotated[float, Field(ge=0, le=50)] | None = None
     fill_column: Annotated[float, Field(ge=1, le=10)] = 2.0
-    max_fill_rounds: Annotated[int, Field(ge=1, le=10)] = 4
-    settle_energy_j: Annotated[float, Field(gt=0, le=1)] = 1e-9
-    settle_cap_s: Annotated[float, Field(gt=0, le=600)] = 3.0
     gate_speed_m_s: Annotated[float, Field(gt=0, le=100)] = 1.0
     fit_from: Annotated[float, Field(ge=0, lt=1)] = 0.1
     fit_to: Annotated[float, Field(gt=0, le=0.95)] = 0.5

@@ -60,7 +60,20 @@ class PileNotSettledError(DemcalError):
         self.position, self.radius = position, radius
 
 
-class ReposeConfig(ExperimentConfig):
+class PouredConfig(ExperimentConfig):
+    """What a test filled by ``grains.pour`` shares: the grains' sizes (default the
+    material record's), the column poured per round and the rounds, and when a poured bed
+    counts as settled (its moving energy per particle, within a time cap)."""
+
+    diameter_mm: Annotated[float, Field(gt=0, le=100)] | None = None
+    diameter_std_mm: Annotated[float, Field(ge=0, le=50)] | None = None
+    fill_column: Annotated[float, Field(ge=1, le=10)] = 3.0
+    max_fill_rounds: Annotated[int, Field(ge=1, le=10)] = 4
+    settle_energy_j: Annotated[float, Field(gt=0, le=1)] = 1e-9
+    settle_cap_s: Annotated[float, Field(gt=0, le=600)] = 3.0
+
+
+class ReposeConfig(PouredConfig):
     """The paper's set-up. The paper states no lift speed; 0.01 m/s by default: at the
     paper's final parameters it gives 20.9 degrees over 10 seeds (paper: 22.3 simulated,
     22.5 on the bench) in under 20 s; slower lifts raise the angle to a quasi-static limit
@@ -72,12 +85,7 @@ class ReposeConfig(ExperimentConfig):
     plate_size_mm: Annotated[float, Field(gt=0, le=5000)] = 200.0
     lift_speed_m_s: Annotated[float, Field(gt=0, le=10)] = 0.01
     clearance_mm: Annotated[float, Field(ge=0, le=1000)] = 5.0
-    diameter_mm: Annotated[float, Field(gt=0, le=100)] | None = None
-    diameter_std_mm: Annotated[float, Field(ge=0, le=50)] | None = None
     fill_column: Annotated[float, Field(ge=1, le=10)] = 3.0
-    max_fill_rounds: Annotated[int, Field(ge=1, le=10)] = 4
-    settle_energy_j: Annotated[float, Field(gt=0, le=1)] = 1e-9
-    settle_cap_s: Annotated[float, Field(gt=0, le=600)] = 3.0
     image_method: bool = False  # also measure silhouettes as photos (demcal.imaging)
 
 
