@@ -1,6 +1,8 @@
 """A repose 'run' in no time for the bayes method's campaign tests: the angle a smooth
 function of B1, B2, B3 plus a seed's scatter of 1 degree, flat (no flank in one direction)
-where B3 < 0.04, with a pile height and a fill's bulk density. ``seeded_pile``: the same
+where B3 < 0.04, with a pile height and a fill's bulk density; a discharge's rate that
+falls with B2 and a grain-on-grain restitution of about B1 (``other_test``, each with a
+seed's scatter). ``seeded_pile``: the same
 mean with a part of the scatter that belongs to the seed (the same at every set a seed
 runs), as a real pile's fill and lift are. ``python -m
 tests.calibration.stand_in CONFIG OUT`` runs a serial campaign on it (slowed to 0.05 s a
@@ -20,7 +22,28 @@ def angle(b1, b2, b3):
     return 14.0 + 4.0 * b1 + 10.0 * b2 + 60.0 * b3
 
 
+def discharge_rate(b1, b2, b3):
+    return 0.16 - 0.1 * (b2 - 0.3) - 0.01 * (b1 - 0.45)
+
+
+def particle_restitution(b1, b2, b3):
+    return 0.98 * b1 - 0.02 * b2
+
+
+def other_test(task):
+    """A discharge (scatter 0.002 kg/s) or collision (0.01) run."""
+    p = task.params
+    rng = np.random.default_rng(task.seed)
+    b = (p["restitution"], p["static_friction"], p["rolling_friction"])
+    if task.experiment == "discharge":
+        return {"discharge_rate_kg_s": discharge_rate(*b) + rng.normal(0.0, 0.002),
+                "bulk_density_kg_m3": 700.0}, 0.0, None, {}
+    return {"restitution": particle_restitution(*b) + rng.normal(0.0, 0.01)}, 0.0, None, {}
+
+
 def stand_in_pile(task, delay: float = 0.0):
+    if task.experiment != "repose":
+        return other_test(task)
     p = task.params
     rng = np.random.default_rng(task.seed)
     b1, b2, b3 = p["restitution"], p["static_friction"], p["rolling_friction"]

@@ -151,7 +151,7 @@ def test_kill_9_mid_method_resumes_to_the_same_answer(stand_in, tmp_path):
 
 @pytest.mark.parametrize(("extra", "message"), [
     ('responses = [{name = "pile_height_mm", tolerance = 1.0}]',
-     "response pile_height_mm: give its target and tolerance (in mm)"),
+     "response pile_height_mm: give its target (in mm)"),
     ('responses = [{name = "bulk_density_kg_m3", target = 700.0, tolerance = 5.0}]',
      "include a repose angle (repose_angle_azimuthal_deg or repose_angle_deg or "
      "repose_angle_image_deg)"),

@@ -437,9 +437,15 @@ CASES = [
       "particle.responses.0.name", c__toml='[particle]\nmethod = "bayes"\n'
       'responses = [{name = "weight"}]\n'),
     C("config-bayes-response-no-target", "calibrate {t}/c.toml --out {t}/o",
-      "pile_height_mm: give its target and tolerance (in mm)",
+      "pile_height_mm: give its target (in mm)",
       c__toml='[particle]\nmethod = "bayes"\nresponses = [{name = "repose_angle_deg"}, '
       '{name = "pile_height_mm", tolerance = 1.0}]\n'),
+    C("config-response-no-bench-target", "calibrate {t}/c.toml --out {t}/o",
+      "no target for discharge_rate_kg_s", c__toml='[particle]\nresponses = [{name = '
+      '"repose_angle_deg"}, {name = "discharge_rate_kg_s", tolerance = 0.002}]\n'),
+    C("config-paper-responses", "calibrate {t}/c.toml --out {t}/o",
+      "the paper method fits the repose angle alone", c__toml='[particle]\nmethod = '
+      '"paper"\nresponses = [{name = "repose_angle_deg"}]\n'),
     C("config-bayes-tolerance-0", "calibrate {t}/c.toml --out {t}/o",
       "particle.responses.0.tolerance", c__toml='[particle]\nmethod = "bayes"\n'
       'responses = [{name = "repose_angle_deg", tolerance = 0}]\n'),

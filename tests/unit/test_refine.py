@@ -21,6 +21,8 @@ from demcal.rsm.refine import (
     fit_runs,
     pick_batch,
     refine,
+    refine_jointly,
+    solve_targets,
 )
 
 FACTORS = (Factor("a", 0.25, 0.45), Factor("b", 0.25, 0.35), Factor("c", 0.05, 0.11))
@@ -233,3 +235,47 @@ def test_what_a_set_may_claim_beside_its_interval():
     assert repeats["total_ci95_deg"] == pytest.approx(
         [22.4 - repeats["total_half_width_deg"], 22.4 + repeats["total_half_width_deg"]])
     assert repeats["total_half_width_deg"] > 3 * exact["total_half_width_deg"]
+
+
+X_TRUE = np.array([0.2, -0.3, 0.4])  # the set where three responses meet their targets
+SIGMAS = (SIGMA, 0.003, 0.01)
+
+
+def three(x):
+    """The quadratic angle, a rate along b and a restitution along a (coded units)."""
+    x = np.atleast_2d(x)
+    return np.column_stack([truth(x), 0.16 - 0.02 * x[:, 1] + 0.004 * x[:, 0],
+                            0.45 + 0.08 * x[:, 0]])
+
+
+def test_the_joint_solution_meets_every_target_nearest_the_centre():
+    """Exact responses: the joint solution of three targets for three factors is the one
+    point that meets them (X_TRUE), found from the quadratic fits of a CCD."""
+    x = central_composite(FACTORS, "rotatable", 6).coded
+    y = three(x)
+    surfaces = [fit_runs(FACTORS, x, y[:, j]) for j in range(3)]
+    sol = solve_targets(surfaces, three(X_TRUE)[0], BOUNDS)
+    np.testing.assert_allclose(sol.coded, X_TRUE, atol=1e-5)
+    assert sol.desirability == pytest.approx(1.0, abs=1e-6)
+
+
+def test_joint_refinement_stops_within_every_tolerance_and_covers_the_truth():
+    """6 joint refinements on noisy runs: each stops on the tolerances; the 95 % interval
+    of each response at the solution covers that response's true mean there in at least 4
+    of 6 (for a true 95 % interval P(fewer) = 0.2 %); the solution is the true set to
+    within what the intervals allow (the restitution's +-0.015 is +-0.19 in a)."""
+    tol = np.array([0.8, 0.003, 0.015])
+    targets = three(X_TRUE)[0]
+    covered = np.zeros(3, dtype=int)
+    for seed in range(6):
+        rng = np.random.default_rng(seed)
+        x = np.repeat(central_composite(FACTORS, "rotatable", 6).coded, 2, axis=0)
+        y = three(x) + rng.normal(0, SIGMAS, (len(x), 3))
+        r = refine_jointly(FACTORS, x, y, targets,
+                           lambda p, rng=rng: three(p) + rng.normal(0, SIGMAS, (len(p), 3)),
+                           bounds=BOUNDS, budget=300, tolerances=tol, batch=10)
+        assert r.met and np.all(r.half_width <= tol) and len(r.added) < 300
+        true_there = three(r.solution.coded)[0]
+        covered += np.abs(true_there - np.array(r.solution.responses)) <= r.half_width
+        assert abs(r.solution.coded[0] - X_TRUE[0]) < 2 * 0.015 / 0.08
+    assert np.all(covered >= 4), covered

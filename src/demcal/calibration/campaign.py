@@ -25,7 +25,7 @@ import numpy as np
 import tomli_w
 
 import demcal
-from demcal.calibration.config import CampaignConfig
+from demcal.calibration.config import ANGLES, BENCH_QUANTITY, CampaignConfig
 from demcal.calibration.executors import Executor
 from demcal.calibration.particle import METHODS
 from demcal.calibration.results import CampaignResult
@@ -70,8 +70,8 @@ class Campaign:
 
     def run(self) -> CampaignResult:
         self._t0 = time.perf_counter()
-        c = self.config
         params, targets = self._prepare()
+        c = self.config  # with the bench's set-up of its tests
         (self.out / "tables").mkdir(parents=True, exist_ok=True)
         self.runner = Runner(c, self.out, RunStore(self.out / "runs.sqlite"), self.executor,
                              self.engine_version, self._material_record(self._properties),
@@ -95,7 +95,7 @@ class Campaign:
         if "particle" not in c.skip:
             method = METHODS[c.particle.method](
                 self.runner, lambda report, at: self._stage_done("particle", report, at))
-            outcome = method.calibrate(self._repose_target, params)
+            outcome = method.calibrate(self._particle_targets, params)
             params, particle_out = outcome.params, outcome.report
             self._results.update(outcome.sections, verification=outcome.verification)
         self._results["complete"] = True
@@ -134,6 +134,7 @@ class Campaign:
         load_material(c.wall_material, "wall_material")
         measurements = load_measurements(c.measurements) if c.measurements else \
             builtin_measurements(c.material)
+        self.config = c = with_bench_setup(c, measurements.setup())
         self._properties = props = derive_properties(measurements)
         targets = self._targets(props)
         with tempfile.TemporaryDirectory() as folder:
@@ -167,7 +168,10 @@ class Campaign:
         from demcal.engine.warm import plan
 
         names = [WALL_STAGES[s][0] for s in WALL_STAGES if s not in self.config.skip]
-        names += [] if "particle" in self.config.skip else ["repose"]
+        if "particle" not in self.config.skip:
+            names += ["repose", *sorted({r.experiment for r in
+                                         self.config.particle.calibrated_responses()}
+                                        - {"repose"})]
         tests = [t for t in map(self.runner.experiment, names) if t.config.engine == "builtin"]
         if not tests:
             return
@@ -245,6 +249,9 @@ class Campaign:
             "roll_angle_deg": t.roll_angle_deg or _scaled(mean.get("roll_angle"), 180 / math.pi),
             "repose_angle_deg": None if repose is None else repose.value,
         }
+        self._particle_targets = self._response_targets(quantities, repose)
+        out.update({name: t.value for name, t in self._particle_targets.items()
+                    if name not in ANGLES})
         needed = {"rebound_height_mm": "wall_restitution", "slide_angle_deg":
                   "wall_static_friction", "roll_angle_deg": "wall_rolling_friction",
                   "repose_angle_deg": "particle"}
@@ -252,6 +259,21 @@ class Campaign:
         if missing:
             raise DemcalError(f"campaign: no target for {', '.join(missing)}: give it under "
                               "[targets] or add the bench test to the measurements")
+        return out
+
+    def _response_targets(self, quantities, repose: Target | None) -> dict[str, Target]:
+        """The bench target of every response the particle stage calibrates to: as given,
+        else a repose angle's is the repose target and a bulk density's, discharge rate's
+        or grain-on-grain restitution's the bench measurements' repeats."""
+        out = {}
+        for r in self.config.particle.calibrated_responses():
+            bench = quantities.get(BENCH_QUANTITY.get(r.name, ""))
+            t = r.bench_target() or (repose if r.name in ANGLES else None if bench is None
+                                     else Target.from_summary(bench.mean, bench.std, bench.n))
+            if t is None and r.name not in ANGLES and "particle" not in self.config.skip:
+                raise DemcalError(f"particle.responses: no target for {r.name}: give its "
+                                  "target or add the bench test to the measurements")
+            out[r.name] = t
         return out
 
     def _photo_angles(self) -> list[float]:
@@ -292,3 +314,21 @@ class Campaign:
 
 def _scaled(v, factor):
     return None if v is None else float(v * factor)
+
+
+def with_bench_setup(config: CampaignConfig, setup: dict[str, dict[str, Any]]
+                     ) -> CampaignConfig:
+    """``config`` whose tests run the bench's set-up (``BenchMeasurements.setup``): a
+    setting the bench gives and ``experiments`` gives otherwise is refused."""
+    experiments = {k: dict(v) for k, v in config.experiments.items()}
+    for test, values in setup.items():
+        given = experiments.setdefault(test, {})
+        for key, value in values.items():
+            if key in given and given[key] != value:
+                raise ConfigError(f"experiments.{test}.{key} = {given[key]!r} and the bench "
+                                  f"measurements' {value!r}: the simulated test runs the "
+                                  "bench's set-up; give one of them")
+            given[key] = value
+    if experiments == config.experiments:
+        return config
+    return config.model_copy(update={"experiments": experiments})

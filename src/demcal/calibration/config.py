@@ -76,20 +76,31 @@ ANGLES = ("repose_angle_azimuthal_deg", "repose_angle_deg", "repose_angle_image_
 # the simulated angle of each angle_method
 ANGLE_OF = {"azimuths": "repose_angle_azimuthal_deg", "slab": "repose_angle_deg",
             "photo": "repose_angle_image_deg"}
-# what the bayes method can calibrate to: a repose test's result and its unit
-RESPONSES = {"repose_angle_azimuthal_deg": "deg", "repose_angle_deg": "deg",
-             "repose_angle_image_deg": "deg",
-             "pile_height_mm": "mm", "bulk_density_kg_m3": "kg/m3"}
+# what the particle stage can calibrate to: (the bench test that measures it, the key of
+# its result, its unit); the repose fill gives the pile's height and the bulk density too
+RESPONSES = {"repose_angle_azimuthal_deg": ("repose", "repose_angle_azimuthal_deg", "deg"),
+             "repose_angle_deg": ("repose", "repose_angle_deg", "deg"),
+             "repose_angle_image_deg": ("repose", "repose_angle_image_deg", "deg"),
+             "pile_height_mm": ("repose", "pile_height_mm", "mm"),
+             "bulk_density_kg_m3": ("repose", "bulk_density_kg_m3", "kg/m3"),
+             "discharge_rate_kg_s": ("discharge", "discharge_rate_kg_s", "kg/s"),
+             "particle_restitution": ("collision", "restitution", "-")}
+# a response's bench value among the bench measurements' derived quantities, and its scale
+# to the response's unit (SI already)
+BENCH_QUANTITY = {"bulk_density_kg_m3": "bulk_density", "discharge_rate_kg_s": "discharge_rate",
+                  "particle_restitution": "particle_restitution"}
 
 
 class Response(_Section):
-    """A repose-test result the bayes method calibrates to: ``name`` (``RESPONSES``), its
-    bench ``target`` (one value, its repeats, or a mean with ``std`` and ``n``; a repose
-    angle's default is the campaign's repose target) and ``tolerance``, the stop rule's
-    half-width on its mean (an angle's default: ``tolerance_deg``)."""
+    """A bench-test result the particle stage calibrates to: ``name`` (``RESPONSES``), its
+    bench ``target`` (one value, its repeats, or a mean with ``std`` and ``n``; default: a
+    repose angle's is the campaign's repose target, a bulk density's, discharge rate's or
+    grain-on-grain restitution's the bench measurements' repeats) and ``tolerance``, the
+    stop rule's half-width on its mean (an angle's default: ``tolerance_deg``)."""
 
     name: Literal["repose_angle_azimuthal_deg", "repose_angle_deg", "repose_angle_image_deg",
-                  "pile_height_mm", "bulk_density_kg_m3"]
+                  "pile_height_mm", "bulk_density_kg_m3", "discharge_rate_kg_s",
+                  "particle_restitution"]
     target: Annotated[float, Field(gt=0)] | list[Annotated[float, Field(gt=0)]] | None = None
     std: Annotated[float, Field(gt=0)] | None = None
     n: Annotated[int, Field(ge=2)] | None = None
@@ -97,9 +108,11 @@ class Response(_Section):
 
     @model_validator(mode="after")
     def _complete(self) -> Response:
-        if self.name not in ANGLES and (self.target is None or self.tolerance is None):
-            raise ValueError(f"response {self.name}: give its target and tolerance (in "
-                             f"{RESPONSES[self.name]})")
+        unit = RESPONSES[self.name][2]
+        if self.name not in ANGLES and self.tolerance is None:
+            raise ValueError(f"response {self.name}: give its tolerance (in {unit})")
+        if self.name not in (*ANGLES, *BENCH_QUANTITY) and self.target is None:
+            raise ValueError(f"response {self.name}: give its target (in {unit})")
         if (self.std is None) != (self.n is None):
             raise ValueError(f"response {self.name}: std and n go together")
         if self.std is not None and not isinstance(self.target, float):
@@ -108,6 +121,16 @@ class Response(_Section):
         if isinstance(self.target, list) and not self.target:
             raise ValueError(f"response {self.name}: target = []: give at least one value")
         return self
+
+    @property
+    def experiment(self) -> str:
+        """The bench test that measures it."""
+        return RESPONSES[self.name][0]
+
+    @property
+    def key(self) -> str:
+        """Its key in that test's result."""
+        return RESPONSES[self.name][1]
 
     def bench_target(self):
         """The target as a ``rsm.Target`` (None: not given here)."""
@@ -140,7 +163,14 @@ class ParticleConfig(_Section):
     a pile, until the 95 % interval of each response's predicted mean at the chosen point
     is within its tolerance or the stage has used ``budget`` simulations (default 75,
     verification included); then the posterior of the three parameters. ``responses``:
-    what it calibrates to (default: the repose angle of ``angle_method``)."""
+    what it calibrates to (default: the repose angle of ``angle_method``).
+
+    ``responses`` (replicated and bayes): the bench tests' results calibrated to, each with
+    its target and tolerance; a repose angle among them. Every design point then runs each
+    test they need once (a repose fill also gives the bulk density and pile height), the
+    chain fits a quadratic per response and meets them jointly (Derringer-Suich
+    desirability), the bayes method's likelihood is the product over them. ``budget``
+    counts design points' repose piles; the other tests' runs come on top."""
 
     method: Literal["replicated", "paper", "bayes"] = "replicated"
     restitution: tuple[float, float] = (0.15, 0.75)
@@ -182,7 +212,7 @@ class ParticleConfig(_Section):
         return self.batch or 10
 
     def calibrated_responses(self) -> list[Response]:
-        """The bayes method's responses: ``responses``, or the repose angle alone."""
+        """The responses calibrated to: ``responses``, or the repose angle alone."""
         return self.responses or [Response(name=ANGLE_OF[self.angle_method])]
 
     def tolerance(self, response: Response) -> float:
@@ -207,18 +237,21 @@ class ParticleConfig(_Section):
         if self.method == "paper" and self.replicates not in (None, 1):
             raise ValueError(f"replicates = {self.replicates}: the paper method runs each "
                              'point once; replicates are for method = "replicated"')
-        if self.method != "bayes":  # by value: a dumped config carries every default
-            given = [k for k in ("initial", "responses")
-                     if getattr(self, k) != ParticleConfig.model_fields[k].default]
-            if given:
-                raise ValueError(f"{given[0]}: for method = \"bayes\" only")
-        else:
-            names = [r.name for r in self.calibrated_responses()]
-            if len(set(names)) < len(names):
-                raise ValueError(f"responses {names}: each response once")
-            if not any(n in ANGLES for n in names):
-                raise ValueError(f"responses {names}: include a repose angle ("
-                                 f"{' or '.join(ANGLES)}); the verification measures it")
+        # by value: a dumped config carries every default
+        if self.method != "bayes" and self.initial != ParticleConfig.model_fields[
+                "initial"].default:
+            raise ValueError('initial: for method = "bayes" only')
+        if self.method == "paper" and self.responses is not None:
+            raise ValueError('responses: the paper method fits the repose angle alone; '
+                             'several responses are for method = "replicated" or "bayes"')
+        names = [r.name for r in self.calibrated_responses()]
+        if len(set(names)) < len(names):
+            raise ValueError(f"responses {names}: each response once")
+        if not any(n in ANGLES for n in names):
+            raise ValueError(f"responses {names}: include a repose angle ("
+                             f"{' or '.join(ANGLES)}); the climb and the verification "
+                             "measure it")
+        if self.method == "bayes":
             from demcal.bayes.sequential import start_runs
 
             need = start_runs(self.initial) + self.verification_piles
@@ -308,7 +341,8 @@ class CampaignConfig(_Section):
     targets: Targets = Targets()
     wall: WallConfig = WallConfig()
     particle: ParticleConfig = ParticleConfig()
-    experiments: dict[Literal["drop", "slide", "roll", "repose"], dict[str, Any]] = {}
+    experiments: dict[Literal["drop", "slide", "roll", "repose", "discharge", "collision"],
+                      dict[str, Any]] = {}
     executor: ExecutorConfig = ExecutorConfig()
     # the engine every test runs on: demcal's own, or LIGGGHTS on mpi_ranks MPI ranks each
     engine: EngineName = "builtin"
@@ -350,8 +384,8 @@ class CampaignConfig(_Section):
 
     def experiment_config(self, name: str) -> dict[str, Any]:
         p = self.particle
-        photo = p.angle_method == "photo" or (p.method == "bayes" and any(
-            r.name == "repose_angle_image_deg" for r in p.calibrated_responses()))
+        photo = p.angle_method == "photo" or any(
+            r.name == "repose_angle_image_deg" for r in p.calibrated_responses())
         extra = {"image_method": True} if name == "repose" and photo else {}
         if name == "repose" and self.targets.repose_lift_speed_m_s is not None:
             extra["lift_speed_m_s"] = self.targets.repose_lift_speed_m_s

@@ -246,6 +246,49 @@ class Identifiability(_Part):
     sentences: list[str]
 
 
+class ResponseFit(_Part):
+    """One response's quadratic in a chain on several tests, and its predicted mean at the
+    joint solution against its target."""
+
+    target: float
+    target_standard_error: float
+    tolerance: float
+    test: str
+    predicted: float
+    standard_error: float
+    ci95: list[float]
+    anova: list[AnovaRow]
+    fit: dict[str, float | None]
+    equation_actual: str
+
+
+class JointStep(_Part):
+    runs: int
+    solution_coded: list[float]
+    predicted: list[float]
+    half_width: list[float]
+    df: int | float | None
+
+
+class JointRefinement(_Part):
+    stopped: str
+    met: bool
+    tolerance: list[float]
+    half_width: list[float]
+    budget: int
+    added: int
+    steps: list[JointStep]
+
+
+class JointResponses(_Part):
+    """The chain on several tests: each response's fit, the joint solution's overall
+    desirability (1: every target met) and the refinement of all of them together."""
+
+    desirability: float
+    by_response: dict[str, ResponseFit]
+    refinement: JointRefinement
+
+
 class ParticleStage(_Part):
     """The particle stage: the climb, the CCD, its fit and ANOVA, the refinement (replicated
     method), the optimum and how well the repose angle pins it. Filled in as it goes: a
@@ -267,7 +310,9 @@ class ParticleStage(_Part):
     solution_rule: str = ""
     uncertainty: Uncertainty | None = None
     lift_speed: LiftSpeedCheck | None = None
-    simulations: int | None = None  # distinct repose runs the stage rests on
+    simulations: int | None = None  # distinct runs the stage rests on
+    tests: list[str] = ["repose"]  # the bench tests every design point ran
+    responses: JointResponses | None = None  # the chain on several responses
     solutions: list[Solution] = []
     refinement: Refinement | None = None
     bayes: Bayes | None = None
@@ -287,7 +332,7 @@ class Verification(_Part):
     target_in_ci: bool | None
     angle: str = "repose_angle_deg"  # the simulated angle verified (the one calibrated to)
     mean_relative_error_percent: float
-    responses: dict[str, dict[str, Any]] | None = None  # bayes: each further response
+    responses: dict[str, dict[str, Any]] | None = None  # each further response
     predicted_deg: float
     seeds: list[int]
     digests: list[str]

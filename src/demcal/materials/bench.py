@@ -296,6 +296,23 @@ class BenchMeasurements(BaseModel):
     collision: CollisionBench | None = None  # particle-particle, as pendulums
     source: Source | None = None
 
+    def setup(self) -> dict[str, dict[str, Any]]:
+        """The set-up of each bench test that the simulated test must match, as the
+        experiment's config keys: the silo and orifice of a discharge, the impact speed of
+        the pendulums' release."""
+        out: dict[str, dict[str, Any]] = {}
+        if self.discharge is not None:
+            d = self.discharge
+            out["discharge"] = {"container": d.container,
+                                "silo_diameter_mm": d.silo_diameter_mm,
+                                "orifice_diameter_mm": d.orifice_diameter_mm,
+                                "fill_height_mm": d.fill_height_mm,
+                                **({} if d.hopper_half_angle_deg is None else
+                                   {"hopper_half_angle_deg": d.hopper_half_angle_deg})}
+        if self.collision is not None and self.collision.impact_speed_m_s() is not None:
+            out["collision"] = {"impact_speed_m_s": self.collision.impact_speed_m_s()}
+        return out
+
 
 TEXT_FIELDS = frozenset({"name", "display_name", "wall_material", "citation", "doi", "notes"})
 

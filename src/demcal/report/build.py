@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 import demcal
+from demcal.calibration.config import RESPONSES
 from demcal.calibration.results import ParticleStage, Pile
 from demcal.doe.designs import Design, Factor
 from demcal.errors import DemcalError
@@ -63,6 +64,7 @@ def build_report(out: str | Path) -> Path:
         _optimisation(page, particle)
         if surface is not None and particle.uncertainty is not None:
             _uncertainty(page, data, particle, surface, alpha)
+    _bench_tests(page, data, particle)
     _verification(page, data)
     _pile(page, data)
     _run_statistics(page, data)
@@ -523,6 +525,48 @@ def _optimisation(page: Page, particle: ParticleStage) -> None:
     page.text("Desirability of the target angle (Derringer-Suich), multi-start over the "
               "design's coded box; ties go to the solution nearest the design centre "
               "(rank 1 is the calibrated set).")
+
+
+def _bench_tests(page: Page, data: CampaignData, particle: ParticleStage) -> None:
+    """The particle stage on several responses: each one's target, its predicted mean at
+    the calibrated set and its fresh runs there."""
+    if particle.method == "bayes" and particle.bayes is not None:
+        fitted = {r.name: (r.target, r.target_standard_error, r.predicted, r.ci95)
+                  for r in particle.bayes.responses}
+    elif particle.responses is not None:
+        fitted = {n: (r.target, r.target_standard_error, r.predicted, r.ci95)
+                  for n, r in particle.responses.by_response.items()}
+    else:
+        return
+    if len(fitted) < 2:
+        return
+    page.heading("Bench tests", "bench-tests")
+    v = data.results.verification
+    checked = (v.responses or {}) if v is not None else {}
+    rows = []
+    for name, (target, se, predicted, ci) in fitted.items():
+        got = checked.get(name) or ({"mean_deg": v.mean_deg, "ci95_deg": v.ci95_deg}
+                                    if v is not None and name == v.angle else None)
+        rows.append([name, RESPONSES[name][0], target, se, predicted, f"{ci[0]:.4g}-{ci[1]:.4g}",
+                     "" if got is None else got["mean_deg"],
+                     "" if got is None else f"{got['ci95_deg'][0]:.4g}-{got['ci95_deg'][1]:.4g}"])
+    page.table("bench_tests", ["response", "test", "bench target", "target s.e.",
+                               "predicted at the set", "95 % interval", "verified mean",
+                               "verified 95 % interval"], rows)
+    joint = particle.responses
+    text = (f"Every design point ran each of the tests {', '.join(particle.tests)} once, on "
+            "seeds of its own; ")
+    if joint is not None:
+        text += ("a quadratic was fitted to each response and the set chosen where they "
+                 "meet their targets jointly (Derringer-Suich desirability "
+                 f"{joint.desirability:.3f}; 1 meets every target), refined by "
+                 f"{joint.refinement.added} piles"
+                 + ("." if joint.refinement.met else
+                    ", <b>stopped on the budget before every interval reached its "
+                    "tolerance</b>."))
+    else:
+        text += "the posterior's likelihood is the product over the responses."
+    page.text(text)
 
 
 def _verification(page: Page, data: CampaignData) -> None:

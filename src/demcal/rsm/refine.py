@@ -219,6 +219,106 @@ def refine(factors: tuple[Factor, ...], coded, response, target: float,
     return Refinement(surface, sol, half, stopped, tolerance, steps, x[n0:], y[n0:])
 
 
+@dataclass(frozen=True)
+class JointStep:
+    """One refit of several responses: the runs, the joint solution (coded), and each
+    response's predicted mean and interval half-width there."""
+
+    runs: int
+    solution: np.ndarray
+    predicted: np.ndarray
+    half_width: np.ndarray
+    df: int
+
+
+@dataclass(frozen=True)
+class JointRefinement:
+    """``refine_jointly``'s result: a surface per response on every usable run, the joint
+    solution and each response's interval there, why it stopped, every refit, and the
+    runs added (coded; responses, NaN where unusable)."""
+
+    surfaces: list[ResponseSurface]
+    solution: Solution
+    half_width: np.ndarray
+    stopped: str
+    tolerance: np.ndarray
+    steps: list[JointStep]
+    added: np.ndarray
+    added_response: np.ndarray
+
+    @property
+    def met(self) -> bool:
+        return self.stopped == STOP_TOLERANCE
+
+
+def solve_targets(surfaces: list[ResponseSurface], targets, bounds, seed: int = 0,
+                  starts: int = 12) -> Solution:
+    """The joint solution of several targets: Derringer-Suich desirability, each response's
+    d rising linearly from the least value its runs gave to its target and falling to the
+    greatest (as Design-Expert's target goals); where every target can be met, the point
+    meeting them nearest the design centre."""
+    goals = [Goal("target", min(float(s.response.min()), t - 1e-9),
+                  max(float(s.response.max()), t + 1e-9), target=float(t))
+             for s, t in zip(surfaces, targets, strict=True)]
+    return optimise(surfaces, goals, bounds, starts=starts, seed=seed)[0]
+
+
+def around(x0, radius: float, bounds) -> np.ndarray:
+    """``x0`` and the 2k points ``radius`` (coded) from it along each factor, kept inside
+    ``bounds``."""
+    x0 = np.asarray(x0, dtype=float)
+    box = np.asarray(bounds, dtype=float)
+    steps = np.vstack([np.eye(x0.size), -np.eye(x0.size)]) * radius
+    return np.vstack([x0, np.clip(x0 + steps, box[:, 0], box[:, 1])])
+
+
+def refine_jointly(factors: tuple[Factor, ...], coded, responses, targets,
+                   simulate: Callable[[np.ndarray], np.ndarray], *, bounds, budget: int,
+                   tolerances, batch: int = 10, radius: float = 0.25, seed: int = 0,
+                   level: float = 0.95) -> JointRefinement:
+    """Refine a quadratic per response (columns of ``responses``) toward its target jointly.
+
+    As ``refine`` for one response, with the joint solution of ``solve_targets`` in place of
+    the contour's nearest point; ``simulate(points)`` returns (m, responses) values, NaN
+    for a value to leave out of its response's fit. A batch goes where it most lowers the
+    variance of the fitted mean at and about the solution of the response whose interval
+    is furthest beyond its tolerance (in tolerances); all of them share the runs. Stops
+    when every response's ``level`` interval at the solution is within its tolerance on at
+    least ``MIN_DF`` residual degrees of freedom, or when ``budget`` runs are added."""
+    tol = np.asarray(tolerances, dtype=float)
+    if budget < 0 or batch < 1 or not np.all(tol > 0):
+        raise ConfigError(f"refine: budget {budget} (>= 0), batch {batch} (>= 1), "
+                          f"tolerances {tol.tolist()} (> 0)")
+    x = np.asarray(coded, dtype=float)
+    y = np.asarray(responses, dtype=float)
+    n0 = len(y)
+    steps: list[JointStep] = []
+    while True:
+        surfaces = [fit_runs(factors, x, y[:, r]) for r in range(y.shape[1])]
+        sol = solve_targets(surfaces, targets, bounds, seed)
+        ivs = [s.mean_interval(sol.coded, level) for s in surfaces]
+        half = np.array([float(iv.half_width[0]) for iv in ivs])
+        df = min(iv.df for iv in ivs)
+        steps.append(JointStep(int(np.all(np.isfinite(y), axis=1).sum()), sol.coded,
+                               np.array(sol.responses), half, df))
+        if np.all(half <= tol) and df >= MIN_DF:
+            stopped = STOP_TOLERANCE
+            break
+        m = min(batch, budget - (len(y) - n0))
+        if m <= 0:
+            stopped = STOP_BUDGET
+            break
+        near = around(sol.coded, radius, bounds)
+        candidates = np.vstack([near, around(sol.coded, 2 * radius, bounds)[1:]])
+        points = pick_batch(surfaces[int(np.argmax(half / tol))], near, candidates, m)
+        new = np.asarray(simulate(points), dtype=float)
+        if new.shape != (len(points), y.shape[1]):
+            raise ConfigError(f"refine: simulate returned shape {new.shape} for "
+                              f"{len(points)} points of {y.shape[1]} responses")
+        x, y = np.vstack([x, points]), np.vstack([y, new])
+    return JointRefinement(surfaces, sol, half, stopped, tol, steps, x[n0:], y[n0:])
+
+
 def combined_half_width(se_fit, df_fit: float, target: Target, level: float = 0.95):
     """The half-width of the ``level`` interval of a predicted mean (standard error
     ``se_fit`` on ``df_fit`` degrees of freedom) against a bench ``target`` with its own

@@ -12,7 +12,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from demcal.calibration.config import ANGLES
+from demcal.calibration.config import ANGLES, Response
+from demcal.calibration.executors import Task
 from demcal.calibration.runner import CampaignError, Runner
 from demcal.doe.designs import Factor
 from demcal.experiments import ContactParameters
@@ -52,29 +53,63 @@ class ParticleMethod(ABC):
         self.design_runs: set[str] = set()  # digests of the design's piles
 
     @property
-    @abstractmethod
+    def responses(self) -> list[Response]:
+        """What the stage calibrates to (the repose angle alone by default)."""
+        return self.config.particle.calibrated_responses()
+
+    @property
     def angle_key(self) -> str:
-        """The simulated repose angle the method calibrates to."""
+        """The simulated repose angle the method calibrates to: the first angle among the
+        responses."""
+        return next(r.name for r in self.responses if r.name in ANGLES)
+
+    @property
+    def other_tests(self) -> list[str]:
+        """The bench tests besides the repose test that the responses need."""
+        return sorted({r.experiment for r in self.responses} - {"repose"})
 
     @abstractmethod
-    def calibrate(self, target: Target, params: ContactParameters) -> ParticleOutcome:
-        """The calibrated set for the repose ``target``, from ``params`` (the wall stages')."""
+    def calibrate(self, targets: dict[str, Target], params: ContactParameters
+                  ) -> ParticleOutcome:
+        """The calibrated set for the bench ``targets`` (of every response, by name), from
+        ``params`` (the wall stages')."""
 
     # ------------------------------------------------------------------ shared steps
 
-    def verify(self, params: ContactParameters, target: Target, predicted: float,
-               others: dict[str, Target] | None = None) -> dict[str, Any]:
-        """Fresh piles at the calibrated set, on seeds no design point used, as a
-        measurement: the mean with its standard error and 95 % interval (and of each of
-        ``others``, further responses, by name)."""
+    def companions(self, stage: str, at: ContactParameters, key: tuple,
+                   seed_stage: str | None = None) -> list[Task]:
+        """The runs of the other tests a point of the design needs, one each, beside its
+        repose pile of ``key``: each on a seed of its own (its key leads with the test)."""
+        return [self.runner.task(stage, test, at, (test, *key), seed_stage=seed_stage)
+                for test in self.other_tests]
+
+    def values(self, pile: dict[str, Any], companions: list[dict[str, Any]], stage: str
+               ) -> dict[str, float]:
+        """Every response's value at one point: from its repose pile and the other tests'
+        runs (``companions``, in ``other_tests`` order)."""
+        by_test = {"repose": pile, **dict(zip(self.other_tests, companions, strict=True))}
+        return {r.name: response(by_test[r.experiment], r.key, stage) for r in self.responses}
+
+    # ------------------------------------------------------------------ shared steps
+
+    def verify(self, params: ContactParameters, targets: dict[str, Target],
+               predicted: float) -> dict[str, Any]:
+        """Fresh runs at the calibrated set, on seeds no design point used, as a
+        measurement: the repose piles' mean angle with its standard error and 95 %
+        interval, and the same of every other response (each other test run as often as
+        the piles)."""
         run = self.runner
+        stage = "particle_verification"
         n = self.config.particle.verification_piles
-        check = [run.task("particle_verification", "repose", params, ("verify", r))
-                 for r in range(n)]
-        reused = [t.seed for t in check if t.seed in self.seeds_used]
+        check = [run.task(stage, "repose", params, ("verify", r)) for r in range(n)]
+        extra = [t for r in range(n) for t in self.companions(stage, params, ("verify", r))]
+        reused = [t.seed for t in check + extra if t.seed in self.seeds_used]
         if reused:  # 64-bit seeds from distinct entropy: never expected
-            raise CampaignError(f"particle_verification: seed {reused[0]} was a design seed")
-        results = run.simulate("particle_verification", check)
+            raise CampaignError(f"{stage}: seed {reused[0]} was a design seed")
+        everything = run.simulate(stage, check + extra)
+        results, m = everything[:n], len(self.other_tests)
+        companions = [everything[n + i * m:n + (i + 1) * m] for i in range(n)]
+        target = targets[self.angle_key]
         verified = [r[self.angle_key] for r in results]
         rel = [100 * abs(a - target.value) / target.value for a in verified]
         run.table("particle_verification.csv", ["replicate", "repose_angle_deg",
@@ -84,14 +119,16 @@ class ParticleMethod(ABC):
                "angle": self.angle_key,
                "mean_relative_error_percent": float(np.mean(rel)),
                "predicted_deg": predicted, "seeds": [t.seed for t in check],
-               "digests": [t.digest for t in check]}
-        others = dict(others or {})
+               "digests": [t.digest for t in check + extra]}
+        others = {name: t for name, t in targets.items() if name != self.angle_key}
         if self.angle_key != "repose_angle_deg":  # the four directions, as the paper's tool
             others.setdefault("repose_angle_deg", target)
         if others:
+            got = [self.values(r, c, stage) | {k: response(r, k, stage) for k in others
+                                               if k in ANGLES}
+                   for r, c in zip(results, companions, strict=True)]
             out["responses"] = {name: {"target": t.value, **verification_summary(
-                [response(r, name, "particle_verification") for r in results], t.value)}
-                for name, t in others.items()}
+                [g[name] for g in got], t.value)} for name, t in others.items()}
         return out
 
     def lift_speed_check(self, params: ContactParameters, verification: dict[str, Any],
@@ -163,6 +200,7 @@ class Pile:
     digest: str
     angle: float
     collapsed: bool
+    responses: dict[str, float] | None = None  # every response's value, when several
 
     def record(self, leave_out: bool) -> dict[str, Any]:
         """The pile as results.json lists it; a collapsed pile that ``leave_out`` keeps
@@ -170,6 +208,7 @@ class Pile:
         return {"stage": self.stage, **self.values, "replicate": self.replicate,
                 "seed": self.seed, "digest": self.digest, "angle_deg": self.angle,
                 "collapsed": self.collapsed,
+                **({} if self.responses is None else {"responses": self.responses}),
                 **({"reason": "the pile ran out into a layer too low to have a flank in "
                               "some direction (angle 0 there): left out of the fit"}
                    if self.collapsed and leave_out else {})}

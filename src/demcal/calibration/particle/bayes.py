@@ -10,7 +10,6 @@ from typing import Any
 
 import numpy as np
 
-from demcal.calibration.config import ANGLES
 from demcal.calibration.particle.base import (
     FLANK,
     PARTICLE,
@@ -20,7 +19,6 @@ from demcal.calibration.particle.base import (
     actual,
     collapsed,
     interval_claims,
-    response,
     target_record,
 )
 from demcal.calibration.particle.identify import identifiability
@@ -39,20 +37,14 @@ class BayesMethod(ParticleMethod):
 
     names = ("bayes",)
 
-    @property
-    def angle_key(self) -> str:
-        """The first angle among the calibrated responses."""
-        return next(r.name for r in self.config.particle.calibrated_responses()
-                    if r.name in ANGLES)
-
-    def calibrate(self, target: Target, params: ContactParameters) -> ParticleOutcome:
+    def calibrate(self, targets: dict[str, Target], params: ContactParameters
+                  ) -> ParticleOutcome:
         from demcal.bayes import Response, calibrate
 
         p = self.config.particle
         names = list(PARTICLE)
         factors = [Factor(n, *getattr(p, n)) for n in names]
-        responses = [Response(r.name, r.bench_target() or target, p.tolerance(r))
-                     for r in p.calibrated_responses()]
+        responses = [Response(r.name, targets[r.name], p.tolerance(r)) for r in self.responses]
         batch = p.batch or self.runner.executor.slots
         budget = p.simulation_budget - p.verification_piles
         runs: list[dict[str, Any]] = []
@@ -61,18 +53,24 @@ class BayesMethod(ParticleMethod):
         def simulate(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
             rows = actual(factors, points)
             first = len(runs)
-            tasks = [self.runner.task(stage, "repose", params.model_copy(
-                update=dict(zip(names, map(float, row), strict=True))), ("run", first + i))
-                for i, row in enumerate(rows)]
-            results = self.runner.simulate(stage, tasks, shown=(first, budget))
+            at = [params.model_copy(update=dict(zip(names, map(float, row), strict=True)))
+                  for row in rows]
+            tasks = [self.runner.task(stage, "repose", a, ("run", first + i))
+                     for i, a in enumerate(at)]
+            extra = [self.companions(stage, a, ("run", first + i)) for i, a in enumerate(at)]
+            m = len(self.other_tests)  # each point's runs: its pile and one of each test
+            results = self.runner.simulate(stage, tasks + [t for e in extra for t in e],
+                                           shown=(first * (1 + m), budget * (1 + m)))
             out, standing = [], []
-            for i, (task, result, row) in enumerate(zip(tasks, results, rows, strict=True)):
-                self.seeds_used.add(task.seed)
-                self.design_runs.add(task.digest)
-                values = {r.name: response(result, r.name, stage) for r in responses}
+            for i, (task, result, row) in enumerate(zip(tasks, results[:len(tasks)], rows,
+                                                        strict=True)):
+                self.seeds_used.update(t.seed for t in (task, *extra[i]))
+                self.design_runs.update(t.digest for t in (task, *extra[i]))
+                values = self.values(result, results[len(tasks) + i * m:
+                                                     len(tasks) + (i + 1) * m], stage)
                 flat = collapsed(result)
                 # a flat pile has no flank to measure, nor a height; its fill still has a
-                # bulk density
+                # bulk density, and the other tests do not depend on it
                 out.append([np.nan if flat and r.name in FLANK else values[r.name]
                             for r in responses])
                 standing.append(not flat)
@@ -98,9 +96,7 @@ class BayesMethod(ParticleMethod):
                          strict=True))
         params = params.model_copy(update=found)
         a = [r.name for r in responses].index(self.angle_key)
-        verification = self.verify(params, responses[a].target, float(res.predicted[a]),
-                                   {r.name: r.target for r in responses if r.name !=
-                                    self.angle_key})
+        verification = self.verify(params, targets, float(res.predicted[a]))
         posterior = self._posterior(res.posterior, factors)
         draws = np.column_stack([f.decode(res.posterior.samples[:, j])
                                  for j, f in enumerate(factors)])
@@ -142,6 +138,7 @@ class BayesMethod(ParticleMethod):
             "uncertainty": uncertainty, "lift_speed": lift,
             "identifiability": identified,
             "simulations": len(self.design_runs) + len(verification["digests"]),
+            "tests": ["repose", *self.other_tests],
             "bayes": {
                 "initial": p.initial, "batch": batch, "budget": p.simulation_budget,
                 "stopped": res.stopped, "met": res.met, "reached": res.reached,

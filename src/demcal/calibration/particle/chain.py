@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from demcal.calibration.config import ANGLE_OF
 from demcal.calibration.particle.base import (
+    FLANK,
     PARTICLE,
     ParticleMethod,
     ParticleOutcome,
@@ -35,6 +35,7 @@ from demcal.rsm.refine import (
     fit_runs,
     gradient,
     refine,
+    refine_jointly,
     solve_target,
 )
 
@@ -47,17 +48,17 @@ class ChainMethod(ParticleMethod):
 
     names = ("paper", "replicated")
 
-    @property
-    def angle_key(self) -> str:
-        return ANGLE_OF[self.config.particle.angle_method]
-
-    def calibrate(self, target: Target, params: ContactParameters) -> ParticleOutcome:
+    def calibrate(self, targets: dict[str, Target], params: ContactParameters
+                  ) -> ParticleOutcome:
         """The climb, the CCD, (replicated) the refinement, and the verification."""
         p = self.config.particle
+        target = targets[self.angle_key]
+        joint = len(self.responses) > 1
         names = list(PARTICLE)
         paper = p.method == "paper"
         path = steepest_ascent([(n, *getattr(p, n)) for n in names], p.levels)
         self._drawn: dict[str, int] = {}  # piles of their own seed drawn, per stage
+        self._piles_run = 0  # repose piles of the design (what the budget counts)
         ascent_piles = self._piles("particle_ascent", path.actual, params, p.piles,
                                    common=True)
         # a level's angle is the mean of its standing piles: a collapsed pile has no flank
@@ -83,7 +84,7 @@ class ChainMethod(ParticleMethod):
                   "region_note": region}
         self.progress({"ascent": ascent}, params)  # the CCD still to come
         ccd = central_composite(factors, p.ccd, p.center_points)
-        ccd_piles = self._piles("particle_ccd", ccd.actual, params, p.piles)
+        ccd_piles = self._piles("particle_ccd", ccd.actual, params, p.piles, joint=joint)
         angles = [float(np.mean([r.angle for r in point])) for point in ccd_piles]
         self.runner.table("particle_ccd.csv", ["std", *names, "repose_angle_deg"],
                           [[i + 1, *row, a] for i, (row, a) in enumerate(zip(
@@ -92,7 +93,7 @@ class ChainMethod(ParticleMethod):
         bounds = [(-alpha, alpha)] * len(names)
         piles = [dict(r.record(leave_out=not paper), point=i)
                  for i, point in enumerate(ccd_piles) for r in point]
-        refinement = None
+        refinement = joint_fit = None
         if paper:  # the paper's chain: one pile per run, the fit on them, the optimum
             surface = fit_response_surface(ccd, angles)
             span = (float(np.min(angles)), float(np.max(angles)))
@@ -103,6 +104,13 @@ class ChainMethod(ParticleMethod):
             solutions = optimise([surface], [Goal("target", span[0], span[1],
                                                   target=target.value)], bounds,
                                  seed=self.config.seed)
+        elif joint:  # a quadratic per response, met jointly
+            coded = np.array([ccd.coded[r["point"]] for r in piles])
+            used = self._piles_run + p.verification_piles
+            joint_fit = self._refine_jointly(factors, coded, targets, params, bounds,
+                                             budget=p.simulation_budget - used, piles=piles)
+            surface = joint_fit.surfaces[0]
+            solutions = [joint_fit.solution]
         else:
             coded = np.array([ccd.coded[r["point"]] for r in piles])
             angle = np.array([np.nan if r["collapsed"] else r["angle_deg"] for r in piles])
@@ -117,7 +125,7 @@ class ChainMethod(ParticleMethod):
         best_point = solutions[0]
         found = {n: float(best_point.actual[n]) for n in names}
         params = params.model_copy(update=found)
-        verification = self.verify(params, target, best_point.responses[0])
+        verification = self.verify(params, targets, best_point.responses[0])
         uncertainty = self._uncertainty(surface, best_point.coded, target, bounds, factors)
         uncertainty.update(interval_claims(
             uncertainty["predicted_deg"], uncertainty["standard_error_deg"],
@@ -128,10 +136,13 @@ class ChainMethod(ParticleMethod):
             surface.predict, best_point.coded), factors, uncertainty)
         region = [Factor(f.name, float(f.decode(-alpha)), float(f.decode(alpha)))
                   for f in factors]
+        surfaces = joint_fit.surfaces if joint_fit else [surface]
         identified = identifiability(
-            region, consistent_sets(surface, factors, target, bounds, self.config.seed),
-            found, "the points of the design region where the fitted quadratic meets the "
-            "target within the 95 % interval of fit and target",
+            region, consistent_sets(surfaces, factors, [targets[r.name] for r in
+                                                        self.responses], bounds,
+                                    self.config.seed),
+            found, "the points of the design region where the fitted quadratic of every "
+            "response meets its target within the 95 % interval of fit and target",
             "the chain's choice, the point nearest the design centre")
         log.info("particle: optimum %s (model %.3f deg); verified %.3f deg (95 %% CI "
                  "%.2f-%.2f), mean relative error %.2f %%", found, best_point.responses[0],
@@ -155,6 +166,7 @@ class ChainMethod(ParticleMethod):
                   "uncertainty": uncertainty, "lift_speed": lift,
                   "identifiability": identified,
                   "simulations": len(self.design_runs) + len(verification["digests"]),
+                  "tests": ["repose", *self.other_tests],
                   "solutions": [{"actual": sol.actual, "coded": sol.coded.tolist(),
                                  "predicted_deg": sol.responses[0],
                                  "desirability": sol.desirability,
@@ -174,21 +186,62 @@ class ChainMethod(ParticleMethod):
                             "interval of the predicted mean reached +-%.2f deg: it is +-%.2f "
                             "deg", p.simulation_budget, refinement.tolerance,
                             refinement.half_width)
+        if joint_fit is not None:
+            report["responses"] = self._joint_report(joint_fit, targets, best_point)
+            report["responses"]["refinement"] = {
+                "stopped": joint_fit.stopped, "met": joint_fit.met,
+                "tolerance": joint_fit.tolerance.tolist(),
+                "half_width": joint_fit.half_width.tolist(), "budget": p.simulation_budget,
+                "added": len(joint_fit.added),
+                "steps": [{"runs": st.runs, "solution_coded": st.solution.tolist(),
+                           "predicted": st.predicted.tolist(),
+                           "half_width": st.half_width.tolist(), "df": st.df}
+                          for st in joint_fit.steps]}
+            if not joint_fit.met:
+                log.warning("particle: the simulation budget (%d) is spent before the 95 %% "
+                            "interval of every predicted mean reached its tolerance: %s",
+                            p.simulation_budget, ", ".join(
+                                f"{r.name} +-{h:.3g} (asked +-{t:g})" for r, h, t in zip(
+                                    self.responses, joint_fit.half_width,
+                                    joint_fit.tolerance, strict=True)))
         return ParticleOutcome(params, report, verification, {})
 
+    def _joint_report(self, fit, targets: dict[str, Target], best) -> dict[str, Any]:
+        """Each response's quadratic, its ANOVA and its predicted mean at the joint
+        solution, against its target; and the solution's overall desirability."""
+        out = {}
+        for r, surface in zip(self.responses, fit.surfaces, strict=True):
+            iv = surface.mean_interval(best.coded)
+            t = targets[r.name]
+            out[r.name] = {
+                "target": t.value, "target_standard_error": t.standard_error,
+                "tolerance": self.config.particle.tolerance(r), "test": r.experiment,
+                "predicted": float(iv.mean[0]), "standard_error": float(iv.standard_error[0]),
+                "ci95": [float(iv.low[0]), float(iv.high[0])],
+                "anova": surface.anova.to_records(), "fit": surface.anova.fit,
+                "equation_actual": surface.equation()}
+        if best.desirability < 0.99:
+            log.warning("particle: the responses' quadratics meet their targets only in "
+                        "part (desirability %.3f): %s", best.desirability, ", ".join(
+                            f"{n} {v['predicted']:.4g} for {v['target']:.4g}"
+                            for n, v in out.items()))
+        return {"desirability": best.desirability, "by_response": out}
+
     def _piles(self, stage: str, points, params, replicates: int,
-               count: dict[tuple, int] | None = None, common: bool = False) -> list[list[Pile]]:
+               count: dict[tuple, int] | None = None, common: bool = False,
+               joint: bool = False) -> list[list[Pile]]:
         """``replicates`` piles at each actual point (rows of ``points``). ``common`` (the
         climb, where only a contrast between levels matters): every point on the same seeds
         (common random numbers: the j-th pile of any point has seed j; a point that comes
         again continues with the next seeds); otherwise every pile its own seed, drawn in
         order within the stage, so that no part of an angle that belongs to its seed
         shifts the fitted level (docs/physics.md). ``count``: the piles a point already has.
-        Returns the piles of each point."""
+        ``joint``: each pile with a run of every other test the responses need, and its
+        responses' values. Returns the piles of each point."""
         names = list(PARTICLE)
         paper = self.config.particle.method == "paper"
         count = {} if count is None else count
-        tasks, where = [], []
+        tasks, extra, where = [], [], []
         for i, row in enumerate(points):
             values = dict(zip(names, map(float, row), strict=True))
             first = count.get(tuple(values.values()), 0)
@@ -196,24 +249,64 @@ class ChainMethod(ParticleMethod):
             for r in range(first, first + replicates):
                 at = params.model_copy(update=values)
                 if paper:  # the paper: a seed per run
-                    task = self.runner.task(stage, "repose", at, (i, r - first))
+                    key, seed_stage = (i, r - first), None
                 elif common:
-                    task = self.runner.task(stage, "repose", at, ("pile", r),
-                                            seed_stage="particle")
+                    key, seed_stage = ("pile", r), "particle"
                 else:
                     drawn = self._drawn.get(stage, 0)
                     self._drawn[stage] = drawn + 1
-                    task = self.runner.task(stage, "repose", at, ("own", drawn))
-                tasks.append(task)
+                    key, seed_stage = ("own", drawn), None
+                tasks.append(self.runner.task(stage, "repose", at, key, seed_stage=seed_stage))
+                extra.append(self.companions(stage, at, key, seed_stage) if joint else [])
                 where.append((i, r, values))
-        results = self.runner.simulate(stage, tasks)
+        results = self.runner.simulate(stage, tasks + [t for e in extra for t in e])
+        self._piles_run += len(tasks)
         out: list[list[Pile]] = [[] for _ in range(len(points))]
-        for task, result, (i, r, values) in zip(tasks, results, where, strict=True):
-            self.seeds_used.add(task.seed)
-            self.design_runs.add(task.digest)
+        at_companion = len(tasks)
+        for task, more, result, (i, r, values) in zip(tasks, extra, results[:len(tasks)],
+                                                      where, strict=True):
+            theirs = results[at_companion:at_companion + len(more)]
+            at_companion += len(more)
+            self.seeds_used.update(t.seed for t in (task, *more))
+            self.design_runs.update(t.digest for t in (task, *more))
             out[i].append(Pile(stage, values, r, task.seed, task.digest,
-                               result[self.angle_key], collapsed(result)))
+                               result[self.angle_key], collapsed(result),
+                               self.values(result, theirs, stage) if joint else None))
         return out
+
+    def _refine_jointly(self, factors, coded, targets: dict[str, Target], params, bounds,
+                        budget: int, piles: list[dict]):
+        """The refinement of every response's quadratic together (rsm.refine_jointly);
+        every pile's record is appended to ``piles``."""
+        p = self.config.particle
+        count: dict[tuple, int] = {}
+        responses = self.responses
+
+        def row(pile) -> list[float]:
+            return [np.nan if pile["collapsed"] and r.name in FLANK else
+                    pile["responses"][r.name] for r in responses]
+
+        def simulate(points: np.ndarray) -> np.ndarray:
+            batch = self._piles("particle_refinement", actual(factors, points), params, 1,
+                                count, joint=True)
+            out = []
+            for point in batch:
+                record = dict(point[0].record(leave_out=True), point=None)
+                piles.append(record)
+                out.append(row(record))
+            return np.array(out)
+
+        y = np.array([row(r) for r in piles])
+        try:
+            return refine_jointly(tuple(factors), coded, y,
+                                  [targets[r.name].value for r in responses], simulate,
+                                  bounds=bounds, budget=max(budget, 0),
+                                  tolerances=[p.tolerance(r) for r in responses],
+                                  batch=p.refinement_batch, seed=self.config.seed)
+        except ConfigError as err:  # e.g. too few standing piles left for the quadratic
+            raise CampaignError(f"particle: {err}; {len([r for r in piles if r['collapsed']])}"
+                                " collapsed pile(s) were left out: narrow the particle ranges"
+                                " away from the low-friction end") from None
 
     def _refine(self, factors, coded, angle, target: Target, params, bounds, budget: int,
                 piles: list[dict]) -> Refinement:

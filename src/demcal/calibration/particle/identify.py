@@ -3,11 +3,12 @@
 From sets of (B1, B2, B3) consistent with the targets, each parameter gets its central 95 %
 range, the share of its prior range that covers, their correlations and one sentence.
 The consistent sets are the bayes method's posterior draws, or for the chain the points of
-its design region where the fitted quadratic meets the target within the 95 % interval of
-fit and target. That is the same set the chain's B3 interval is cut from, with every
-parameter free instead of two held. Thresholds: a parameter whose range covers at most
-half of its prior range is pinned, 90 % or more is free, anything between is weakly
-pinned; a correlation of 0.7 or more in size is a trade-off along the tests' ridge.
+its design region where the fitted quadratic of every response meets its target within the
+95 % interval of fit and target. For one response that is the set the chain's B3 interval
+is cut from, with every parameter free instead of two held. Thresholds: a parameter whose
+range covers at most half of its prior range is pinned, 90 % or more is free, anything
+between is weakly pinned; a correlation of 0.7 or more in size is a trade-off along the
+tests' ridge.
 """
 
 from __future__ import annotations
@@ -72,17 +73,20 @@ def identifiability(factors: list[Factor], draws: np.ndarray, chosen: dict[str, 
     return out
 
 
-def consistent_sets(surface, factors: list[Factor], target, bounds, seed: int,
+def consistent_sets(surfaces, factors: list[Factor], targets, bounds, seed: int,
                     points: int = 8192) -> np.ndarray:
     """The chain's consistent sets: scrambled Sobol points of the coded region ``bounds``
-    where |predicted mean - target| <= t sqrt(se_fit^2 + se_target^2) at 95 %, in actual
-    units (``surface.mean_interval`` gives the fit's part)."""
+    where, for every response's surface and its target, |predicted mean - target| <=
+    t sqrt(se_fit^2 + se_target^2) at 95 % (``surface.mean_interval`` gives the fit's
+    part), in actual units."""
     from demcal.rsm.refine import combined_half_width
 
     k = len(factors)
     lo, hi = np.array([b[0] for b in bounds]), np.array([b[1] for b in bounds])
     coded = qmc.scale(qmc.Sobol(k, seed=seed).random(points), lo, hi)
-    iv = surface.mean_interval(coded)
-    half = np.asarray(combined_half_width(iv.standard_error, iv.df, target), dtype=float)
-    keep = np.abs(np.asarray(iv.mean) - target.value) <= half
+    keep = np.ones(points, dtype=bool)
+    for surface, target in zip(surfaces, targets, strict=True):
+        iv = surface.mean_interval(coded)
+        half = np.asarray(combined_half_width(iv.standard_error, iv.df, target), dtype=float)
+        keep &= np.abs(np.asarray(iv.mean) - target.value) <= half
     return np.column_stack([f.decode(coded[keep, j]) for j, f in enumerate(factors)])
