@@ -1,6 +1,7 @@
 """Repose piles for the benchmarks, kept in a run store so that a long measurement resumes:
 ``piles(folder, test, params, seeds, workers)`` returns each seed's result and final pile
-(positions, radii), simulating only what ``folder/runs.sqlite`` lacks, as a campaign does.
+(positions, radii; none for a test that keeps none), simulating only what
+``folder/runs.sqlite`` lacks, as a campaign does.
 """
 
 from __future__ import annotations
@@ -40,7 +41,11 @@ def piles(folder, test, params, seeds, workers: int = 2, stage: str = "bench"
             pool.close()
     out = []
     for t in tasks:
-        with np.load(folder / "arrays" / f"{t.digest}.npz") as z:
+        path = folder / "arrays" / f"{t.digest}.npz"
+        if not path.exists():  # a test that keeps no arrays (a collision)
+            out.append((store.get(t.digest).result, {}))
+            continue
+        with np.load(path) as z:
             out.append((store.get(t.digest).result, {k: z[k] for k in z.files}))
     store.close()
     return out

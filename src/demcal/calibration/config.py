@@ -482,10 +482,12 @@ tolerance_deg = 0.5              # refinement stops at this 95 % half-width of t
 # budget = 150                   # most simulations of the whole particle stage (bayes: 75)
 # batch = 10                     # piles between refits (bayes: the executor's workers)
 # initial = 16                   # bayes: the Sobol start
-# responses = [{name = "repose_angle_deg"},   # bayes: what it calibrates to; also
-#              {name = "bulk_density_kg_m3", target = 640.0, tolerance = 5.0}]
-#              # pile_height_mm, repose_angle_image_deg; target: a value, its repeats,
-#              # or a mean with std and n
+# responses = [{name = "repose_angle_deg"},   # what it calibrates to (replicated,
+#              {name = "discharge_rate_kg_s", tolerance = 0.003},      # bayes); also
+#              {name = "particle_restitution", tolerance = 0.01}]     # bulk_density_kg_m3,
+#              # pile_height_mm, repose_angle_image_deg; target: a value, its repeats, or
+#              # a mean with std and n (default: the measurements' discharge, collision
+#              # and bulk_density repeats); each design point runs each test once
 angle_method = "azimuths"        # the slab angle over 36 azimuths; "slab": the paper's 4
                                  # directions; "photo": silhouettes as bench photos are
 # verification_replicates = 10   # fresh piles at the calibrated set (paper method: 5)
@@ -494,6 +496,7 @@ angle_method = "azimuths"        # the slab angle over 36 azimuths; "slab": the 
 [experiments]                    # settings of each virtual bench test
 # repose = {rolling_model = "standard"}
 # slide = {tilt_rate_deg_s = 1.0}
+# discharge = {container = "hopper"}   # the silo and orifice: the measurements' [discharge]
 
 [executor]
 kind = "processes"               # serial, processes or dask
