@@ -7,9 +7,10 @@ parameters that the repose angle alone leaves free?
    impacts, on seeds no campaign draws. Their means, standard deviations and counts are
    the bench targets, as a user's repeats would be.
 2. For each of ``--methods``: the particle stage calibrated as a user would, from the
-   repose angle alone and from all three tests, on the same ``--budget`` (design points;
-   with three tests each point also runs one discharge and one collision), the wall
-   stages skipped (their parameters the truth's: SN29's records).
+   repose angle alone and from all three tests, on the same ``--budget`` (design points,
+   default bayes 40 and replicated 64; with three tests each point also runs one
+   discharge and one collision), the wall stages skipped (their parameters the truth's:
+   SN29's records).
 3. One table: each campaign's simulations per test and its wall time, each parameter's 95 %
    interval among the sets consistent with the targets (``identifiability``) and whether
    it holds the truth, and the width of B1's and B2's intervals against the angle alone's.
@@ -18,7 +19,7 @@ Everything is kept in ``--out`` (the bench runs in a run store, each campaign in
 folder): a rerun resumes.
 
 Usage: ``python benchmarks/twin.py [--truth 0.40 0.30 0.065] [--piles 40]
-[--discharges 20] [--collisions 10] [--budget 40] [--methods bayes replicated]
+[--discharges 20] [--collisions 10] [--budget N] [--methods bayes replicated]
 [--workers 2] [--out bench-twin]``
 """
 
@@ -38,6 +39,8 @@ from demcal.experiments import EXPERIMENTS, ContactParameters
 
 BENCH_ENTROPY = 0x7417  # the bench's seeds: a sequence no campaign draws from
 TOLERANCE = {"discharge_rate_kg_s": 0.02, "particle_restitution": 0.02}  # of the target
+BUDGET = {"bayes": 40, "replicated": 64}  # as --quick's bayes (32) and chain (64), bayes a
+# little more: its Sobol start takes 15
 KEYS = {"repose": "repose_angle_azimuthal_deg", "discharge": "discharge_rate_kg_s",
         "collision": "restitution"}
 
@@ -111,7 +114,8 @@ def main() -> None:
     ap.add_argument("--silo", type=float, default=70.0)
     ap.add_argument("--orifice", type=float, default=35.0)
     ap.add_argument("--fill", type=float, default=80.0)
-    ap.add_argument("--budget", type=int, default=40)
+    ap.add_argument("--budget", type=int, default=None,
+                    help="design points of each campaign (default: bayes 40, replicated 64)")
     ap.add_argument("--methods", nargs="+", default=["bayes", "replicated"])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("bench-twin"))
@@ -131,7 +135,8 @@ def main() -> None:
     for method in a.methods:
         for tests in (["repose"], ["repose", "discharge", "collision"]):
             label = f"{method}_{'+'.join(tests)}"
-            results, wall = campaign(method, tests, record, setup, a.budget, a.workers,
+            budget = a.budget or BUDGET[method]
+            results, wall = campaign(method, tests, record, setup, budget, a.workers,
                                      a.out / label)
             stage = results.stages.particle
             identified = stage.identifiability.parameters
@@ -144,8 +149,8 @@ def main() -> None:
             sims = ", ".join(f"{n} {t}" for t, (n, _) in counts.items())
             rows.append((method, " + ".join(tests), sims, wall / 60, *cells))
             print(f"{label}: {sims}; {wall / 60:.1f} min", flush=True)
-    print(f"\ntruth B1 {a.truth[0]}, B2 {a.truth[1]}, B3 {a.truth[2]}; budget {a.budget} "
-          "design points\n")
+    print(f"\ntruth B1 {a.truth[0]}, B2 {a.truth[1]}, B3 {a.truth[2]}; budgets (design "
+          f"points) {', '.join(f'{m} {a.budget or BUDGET[m]}' for m in a.methods)}\n")
     print("| method | tests | simulations | wall min | B1 95 % | B2 95 % | B3 95 % |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for method, tests, sims, minutes, *cells in rows:

@@ -111,10 +111,7 @@ def solve_target(surface: ResponseSurface, target: float, bounds, seed: int = 0,
                  starts: int = 12) -> Solution:
     """The point of the target contour nearest the design centre, inside ``bounds``
     (coded); the best compromise if the target cannot be met there."""
-    y = surface.response
-    lo, hi = min(float(y.min()), target - 1e-9), max(float(y.max()), target + 1e-9)
-    return optimise([surface], [Goal("target", lo, hi, target=target)], bounds,
-                    starts=starts, seed=seed)[0]
+    return solve_targets([surface], [target], bounds, seed, starts)
 
 
 def contour_points(surface: ResponseSurface, x0, target: float, bounds, radius: float
@@ -187,36 +184,20 @@ def refine(factors: tuple[Factor, ...], coded, response, target: float,
     ±``tolerance`` on at least ``MIN_DF`` residual degrees of freedom (``stopped =
     "tolerance"``) or when the budget is spent (``"budget"``).
     """
-    if budget < 0 or batch < 1 or not tolerance > 0:
-        raise ConfigError(f"refine: budget {budget} (>= 0), batch {batch} (>= 1), "
-                          f"tolerance {tolerance} (> 0)")
-    x = np.asarray(coded, dtype=float)
-    y = np.asarray(response, dtype=float)
-    n0 = len(y)
-    steps: list[Step] = []
-    while True:
-        surface = fit_runs(factors, x, y)
-        sol = solve_target(surface, target, bounds, seed)
-        iv = surface.mean_interval(sol.coded, level)
-        half = float(iv.half_width[0])
-        steps.append(Step(int(np.isfinite(y).sum()), sol.coded, sol.responses[0], half, iv.df))
-        if half <= tolerance and iv.df >= MIN_DF:
-            stopped = STOP_TOLERANCE
-            break
-        m = min(batch, budget - (len(y) - n0))
-        if m <= 0:
-            stopped = STOP_BUDGET
-            break
-        near = contour_points(surface, sol.coded, target, bounds, radius)
-        candidates = np.vstack([near, contour_points(surface, sol.coded, target, bounds,
-                                                     2 * radius)[1:]])
-        points = pick_batch(surface, near, candidates, m)
+    def one(points):
         new = np.asarray(simulate(points), dtype=float).ravel()
         if new.shape != (len(points),):
             raise ConfigError(f"refine: simulate returned {new.size} values for "
                               f"{len(points)} points")
-        x, y = np.vstack([x, points]), np.concatenate([y, new])
-    return Refinement(surface, sol, half, stopped, tolerance, steps, x[n0:], y[n0:])
+        return new[:, None]
+
+    r = refine_jointly(factors, coded, np.asarray(response, dtype=float)[:, None], [target],
+                       one, bounds=bounds, budget=budget, tolerances=[tolerance],
+                       batch=batch, radius=radius, seed=seed, level=level)
+    steps = [Step(st.runs, st.solution, float(st.predicted[0]), float(st.half_width[0]),
+                  st.df) for st in r.steps]
+    return Refinement(r.surfaces[0], r.solution, float(r.half_width[0]), r.stopped,
+                      tolerance, steps, r.added, r.added_response[:, 0])
 
 
 @dataclass(frozen=True)
@@ -278,13 +259,15 @@ def refine_jointly(factors: tuple[Factor, ...], coded, responses, targets,
                    level: float = 0.95) -> JointRefinement:
     """Refine a quadratic per response (columns of ``responses``) toward its target jointly.
 
-    As ``refine`` for one response, with the joint solution of ``solve_targets`` in place of
-    the contour's nearest point; ``simulate(points)`` returns (m, responses) values, NaN
-    for a value to leave out of its response's fit. A batch goes where it most lowers the
-    variance of the fitted mean at and about the solution of the response whose interval
-    is furthest beyond its tolerance (in tolerances); all of them share the runs. Stops
-    when every response's ``level`` interval at the solution is within its tolerance on at
-    least ``MIN_DF`` residual degrees of freedom, or when ``budget`` runs are added."""
+    ``simulate(points)`` takes coded points (m, k) and returns (m, responses) values, NaN
+    for a value to leave out of its response's fit (the run still counts against
+    ``budget``, the most runs to add). Each refit's solution is ``solve_targets``'; a batch
+    goes where it most lowers the variance of the fitted mean at and about the solution
+    (one response: on its target contour beside it) of the response whose interval is
+    furthest beyond its tolerance; all of them share the runs. Stops when every response's
+    ``level`` interval at the solution is within its tolerance on at least ``MIN_DF``
+    residual degrees of freedom (``stopped = "tolerance"``) or when the budget is spent
+    (``"budget"``)."""
     tol = np.asarray(tolerances, dtype=float)
     if budget < 0 or batch < 1 or not np.all(tol > 0):
         raise ConfigError(f"refine: budget {budget} (>= 0), batch {batch} (>= 1), "
@@ -308,8 +291,13 @@ def refine_jointly(factors: tuple[Factor, ...], coded, responses, targets,
         if m <= 0:
             stopped = STOP_BUDGET
             break
-        near = around(sol.coded, radius, bounds)
-        candidates = np.vstack([near, around(sol.coded, 2 * radius, bounds)[1:]])
+        if len(surfaces) == 1:  # the solution and its target contour beside it
+            near = contour_points(surfaces[0], sol.coded, targets[0], bounds, radius)
+            wider = contour_points(surfaces[0], sol.coded, targets[0], bounds, 2 * radius)
+        else:  # a point where the contours cross: about it along each factor
+            near, wider = around(sol.coded, radius, bounds), around(sol.coded, 2 * radius,
+                                                                    bounds)
+        candidates = np.vstack([near, wider[1:]])
         points = pick_batch(surfaces[int(np.argmax(half / tol))], near, candidates, m)
         new = np.asarray(simulate(points), dtype=float)
         if new.shape != (len(points), y.shape[1]):
