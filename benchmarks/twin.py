@@ -16,7 +16,7 @@ parameters that the repose angle alone leaves free?
    it holds the truth, and the width of B1's and B2's intervals against the angle alone's.
 
 Everything is kept in ``--out`` (the bench runs in a run store, each campaign in its own
-folder): a rerun resumes.
+folder): a rerun resumes. ``OUT/bench.toml`` is the bench record as a measurements file.
 
 Usage: ``python benchmarks/twin.py [--truth 0.40 0.30 0.065] [--piles 40]
 [--discharges 20] [--collisions 10] [--budget N] [--methods bayes replicated]
@@ -64,6 +64,29 @@ def bench(truth: ContactParameters, setup: dict, counts: dict[str, int], workers
               f"{values.size} runs; standard error {values.std(ddof=1) / math.sqrt(n):.3g}",
               flush=True)
     return record
+
+
+def bench_file(record: dict, setup: dict, path: Path) -> None:
+    """The twin's bench record as a user's measurements file: SN29's built-in sheet with
+    the twin's repose angles, discharge rates (and its silo) and pendulum restitutions in
+    place of its own (``examples/multi_test/bench.toml`` is one)."""
+    import tomllib
+
+    import tomli_w
+
+    from demcal.materials.records import data_dir
+
+    raw = tomllib.loads((data_dir() / "bench" / "soybean_sn29.toml").read_text())
+    raw["repose"] = {"angle_deg": [round(v, 3) for v in record["repose"]["values"]]}
+    raw["discharge"] = {"rate_g_s": [round(v * 1e3, 2) for v in record["discharge"]["values"]],
+                        **setup["discharge"]}
+    raw["collision"] = {"restitution": [round(v, 4) for v in record["collision"]["values"]]}
+    raw["source"] = {"citation": "demcal, benchmarks/twin.py: a simulated bench (a twin "
+                                 "experiment)",
+                     "notes": "repose, discharge and collision simulated at B1 {restitution}, "
+                              "B2 {static_friction}, B3 {rolling_friction}; the other tables "
+                              "are SN29's (Chen et al. 2024)".format(**record["truth"])}
+    path.write_text(tomli_w.dumps(raw))
 
 
 def campaign(method: str, tests: list[str], record: dict, setup: dict, budget: int,
@@ -130,7 +153,9 @@ def main() -> None:
                            "fill_height_mm": a.fill}}
     record = bench(truth, setup, {"repose": a.piles, "discharge": a.discharges,
                                   "collision": a.collisions}, a.workers, a.out)
+    record["truth"] = dict(zip(names, a.truth, strict=True))
     (a.out / "bench.json").write_text(json.dumps(record, indent=1))
+    bench_file(record, setup, a.out / "bench.toml")
     rows, widths = [], {}
     for method in a.methods:
         for tests in (["repose"], ["repose", "discharge", "collision"]):

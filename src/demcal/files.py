@@ -98,6 +98,20 @@ def check_output_file(path: str | Path, option: str) -> Path:
     return path
 
 
+def check_figure_format(path: str | Path, option: str) -> Path:
+    """``path`` if its suffix is a format matplotlib writes (png, pdf, svg, ...)."""
+    from matplotlib.backend_bases import FigureCanvasBase
+
+    path = Path(path)
+    allowed = sorted(FigureCanvasBase.get_supported_filetypes())
+    suffix = path.suffix.lower().lstrip(".")
+    if suffix not in allowed:
+        raise ConfigError(f"{option} {path}: "
+                          + (f"unknown figure format {suffix!r}" if suffix else "no suffix")
+                          + f"; allowed: {', '.join(allowed)}")
+    return path
+
+
 def check_output_folder(path: str | Path, option: str) -> Path:
     """``path`` if it is, or can be made, a writable folder (missing parents are made when
     it is written)."""

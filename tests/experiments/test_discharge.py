@@ -108,3 +108,27 @@ def test_the_hopper_cone_and_the_bulk_volume():
     assert test._volume(0.15) == pytest.approx(frustum + math.pi * 0.05**2 * (0.15 - h),
                                                rel=1e-12)
     assert DischargeTest()._cone_height() == 0.0
+
+
+def test_a_small_silos_rate_is_beverloos():
+    """One discharge of SN29 beans (d 7.1 mm) from a 70 mm silo through a 35 mm orifice
+    against Beverloo's law with Nedderman's constants, C = 0.58 and k = 1.5, at the run's
+    own bulk density. The tolerance: C 0.55-0.65 over Beverloo et al.'s (1961) materials
+    (-5 %, +12 % about 0.58); k 1.4-1.6 (-7 %, +7 % in (D0 - k d)^2.5 here); one fill's
+    scatter, 8 % between fills (20 fills, benchmarks/twin.py), at 2.5 sd, +-20 %. So the
+    rate lies within 0.71-1.44 of Beverloo's. The silo is 2 orifices wide, not Nedderman's
+    2.5: in a 120 mm silo (benchmarks/beverloo.py) the rate is 0.99-0.92 of the same law
+    at 32-44 mm, so the narrow wall is inside the band. It catches a rate off by a third:
+    a wrong gravity, mass, orifice or window of the fit."""
+    from demcal.experiments import ContactParameters
+
+    test = DischargeTest(silo_diameter_mm=70.0, orifice_diameter_mm=35.0,
+                         fill_height_mm=80.0)
+    v = test.run(ContactParameters(), seed=0).values
+    d = test.particle.particle.diameter
+    beverloo = (0.58 * v["bulk_density_kg_m3"] * math.sqrt(9.81)
+                * (0.035 - 1.5 * d) ** 2.5)
+    assert 0.71 <= v["discharge_rate_kg_s"] / beverloo <= 1.44, (v["discharge_rate_kg_s"],
+                                                                 beverloo)
+    # the fitted part is straight: the flow is steady there
+    assert v["discharge_rate_r2"] > 0.98

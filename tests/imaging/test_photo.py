@@ -43,6 +43,21 @@ def test_a_rolled_camera_without_the_reference_tilts_the_flanks():
     assert abs(fixed.left_deg - 30.0) < 0.5 and abs(fixed.right_deg - 30.0) < 0.5
 
 
+def test_a_horizon_given_right_to_left_is_the_same_and_a_steep_one_is_refused():
+    """The edge's two points in either order are one line: the same roll, the same angles
+    (before, right to left turned the photo upside down); a line 30 degrees off level is
+    not a plate's edge."""
+    image, edge = heap_photo(30.0, seed=4, roll_deg=3.0)
+    forward = measure_repose_photo(image, horizontal=edge)
+    backward = measure_repose_photo(image, horizontal=edge[::-1])
+    assert backward.roll_deg == pytest.approx(forward.roll_deg, abs=1e-9)
+    assert (backward.left_deg, backward.right_deg) == (pytest.approx(forward.left_deg),
+                                                       pytest.approx(forward.right_deg))
+    steep = ((0.0, 0.0), (100.0, 100.0 * np.tan(np.radians(30.0))))
+    with pytest.raises(PhotoError, match=r"30\.0 degrees off level"):
+        measure_repose_photo(image, horizontal=steep)
+
+
 def test_a_photo_file_and_its_diagnostic_figure(tmp_path):
     image, _ = heap_photo(27.0, seed=5)
     path = tmp_path / "front.jpg"

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import signal
+import socket
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -122,6 +123,8 @@ CASES = [
     C("properties-binary-csv", "properties -m {s}/binary.csv", "binary.csv"),
     C("properties-empty-csv", "properties -m {s}/empty.csv", "empty CSV file"),
     C("properties-suffix", "properties -m {s}/binary.bin", "unknown measurement file type"),
+    C("properties-no-measurements", "properties -m {t}/m.toml", "holds no measurements",
+      m__toml='name = "empty_one"\n'),
     C("properties-bad-header", "properties -m {t}/m.csv", "header", m__csv="a,b,c\n1,2,3\n"),
     C("properties-nan", "properties -m {t}/m.csv", "density.density_kg_m3 = 'nan'",
       m__csv=MEASURED + "density,density_kg_m3,nan\n"),
@@ -329,6 +332,9 @@ CASES = [
     C("analyze-missing", "doe analyze {t}/runs.csv --response y", "runs.csv: file not found"),
     C("analyze-folder", "doe analyze {s}/folder.csv --response y", "is a folder"),
     C("analyze-zero", "doe analyze {s}/zero.csv --response y", "not a regular file"),
+    C("analyze-wide", "doe analyze {t}/w.csv --response c0",
+      "300 columns; a table of runs has at most 256",
+      w__csv=",".join(f"c{i}" for i in range(300)) + "\n" + ",".join(["1"] * 300) + "\n"),
     C("analyze-binary", "doe analyze {s}/binary.csv --response y", "binary.csv"),
     C("analyze-empty", "doe analyze {s}/empty.csv --response y", "header row"),
     C("analyze-header-only", "doe analyze {t}/r.csv --response y", "header row",
@@ -566,6 +572,10 @@ CASES = [
       "folder does not exist"),
     C("measure-plot-folder", "measure {s}/bomb.png --plot {s}/folder", "--plot"),
     C("measure-plot-read-only", "measure {s}/bomb.png --plot {ro}/p.png", "cannot write"),
+    C("measure-plot-format", "measure {s}/bomb.png --plot {t}/out.xyz",
+      "unknown figure format 'xyz'; allowed: "),
+    C("measure-horizontal-vertical", "measure {s}/bomb.png --horizontal 10,10,10,200",
+      "a line 90.0 degrees off level"),
     # ------------------------------------------------------------- engine warm-up
     C("warm-up-law", "engine warm-up --law spring", "rolling_model = 'spring'"),
     C("warm-up-kind", "engine warm-up --kind heap", "kind 'heap': allowed sphere"),
@@ -631,19 +641,44 @@ def test_an_unreachable_dask_scheduler_is_one_line_within_its_timeout(tmp_path, 
     from demcal.calibration import campaign
 
     monkeypatch.setattr(campaign.Campaign, "run", lambda self: pytest.fail("the campaign ran"))
-    config = tmp_path / "c.toml"
-    config.write_text('[executor]\nkind = "dask"\naddress = "tcp://127.0.0.1:9"\n')
-    t0 = time.perf_counter()
-    result = runner.invoke(app, ["calibrate", str(config), "--out", str(tmp_path / "o"),
-                                 "--dask-timeout-s", "1"])
-    elapsed = time.perf_counter() - t0
+    # a port that takes the connection and never answers, as a stalled scheduler
+    with socket.create_server(("127.0.0.1", 0)) as silent:
+        port = silent.getsockname()[1]
+        config = tmp_path / "c.toml"
+        config.write_text(f'[executor]\nkind = "dask"\naddress = "tcp://127.0.0.1:{port}"\n')
+        t0 = time.perf_counter()
+        result = runner.invoke(app, ["calibrate", str(config), "--out", str(tmp_path / "o"),
+                                     "--dask-timeout-s", "1"])
+        elapsed = time.perf_counter() - t0
     assert result.exit_code == 2, result.output
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: executor.address "
-                                                   "'tcp://127.0.0.1:9'"), lines
+                                                   f"'tcp://127.0.0.1:{port}'"), lines
     assert "within 1 s" in lines[0] and "--dask-timeout-s" in lines[0]
     assert elapsed < 15, f"{elapsed:.0f} s: the timeout was not applied"  # default 30 s
     assert not (tmp_path / "o").exists()  # nothing made for a campaign that cannot start
+
+
+def test_a_dask_address_that_refuses_the_connection_is_said_at_once(tmp_path, monkeypatch):
+    """Nothing listens on the port: the connection is refused at once, so is the campaign,
+    without waiting out the 30 s timeout."""
+    import time
+
+    from demcal.calibration import campaign
+
+    monkeypatch.setattr(campaign.Campaign, "run", lambda self: pytest.fail("the campaign ran"))
+    with socket.socket() as s:  # a free port, closed again: nothing listens there
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    config = tmp_path / "c.toml"
+    config.write_text(f'[executor]\nkind = "dask"\naddress = "tcp://127.0.0.1:{port}"\n')
+    t0 = time.perf_counter()
+    result = runner.invoke(app, ["calibrate", str(config), "--out", str(tmp_path / "o")])
+    elapsed = time.perf_counter() - t0
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and f"127.0.0.1:{port} refused the connection" in lines[0], lines
+    assert elapsed < 10, f"{elapsed:.0f} s: the client waited for its timeout"
 
 
 def test_the_documented_limits_are_the_codes():
@@ -654,6 +689,7 @@ def test_the_documented_limits_are_the_codes():
     from demcal.doe import designs
     from demcal.experiments import base
     from demcal.imaging import photo
+    from demcal.io import tables
 
     rows = {row.split("|")[1].strip(): row for row in
             (Path(__file__).parents[2] / "docs" / "limits.md").read_text().splitlines()
@@ -672,6 +708,8 @@ def test_the_documented_limits_are_the_codes():
         "levels of a wall sweep": f"to {config.MAX_SWEEP_LEVELS}",
         "worker processes": f"1 to {config.MAX_WORKERS}",
         "Dask scheduler": f"default {config.ExecutorConfig().timeout_s:g} s",
+        "a table of runs": f"at most {tables.MAX_COLUMNS} columns",
+        "`--horizontal`": f"within {photo.MAX_ROLL_DEG:g} degrees of level",
     }
     assert base.MEMORY_FRACTION == 0.5  # "half the machine's memory"
     for quantity, value in expected.items():

@@ -191,13 +191,11 @@ class DaskExecutor(Executor):
                               "(pip install 'dask[distributed]')") from None
         if address:
             self._cluster = None
-            try:
-                self._client = Client(address, timeout=timeout_s)
-            except (OSError, TimeoutError, ValueError) as err:
-                raise ConfigError(f"executor.address {address!r}: no Dask scheduler answered "
-                                  f"within {timeout_s:g} s ({type(err).__name__}); check the "
-                                  "address, or wait longer with executor.timeout_s "
-                                  "(--dask-timeout-s)") from None
+            refused = _refused(address)
+            if refused:
+                raise ConfigError(f"executor.address {address!r}: {refused}; no Dask "
+                                  "scheduler listens there (check the host and port)")
+            self._client = _connect(Client, address, timeout_s)
         else:
             self._cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1,
                                          threads_per_worker=1, processes=True,
@@ -233,6 +231,55 @@ class DaskExecutor(Executor):
 
 
 EXECUTORS = ("serial", "processes", "dask")
+
+
+def _connect(client, address: str, timeout_s: float):
+    """A Dask client of the scheduler at ``address`` within ``timeout_s``: its own timeout
+    does not cover a peer that takes the connection and never answers, so the client is
+    made on a thread that is given up after the timeout (and a grace of 5 s)."""
+    made: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            made["client"] = client(address, timeout=timeout_s)
+        except (OSError, TimeoutError, ValueError) as err:
+            made["error"] = err
+
+    thread = threading.Thread(target=connect, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(timeout_s + 5.0)
+    if "client" in made:
+        return made["client"]
+    why = type(made["error"]).__name__ if "error" in made else "no answer"
+    raise ConfigError(f"executor.address {address!r}: no Dask scheduler answered within "
+                      f"{timeout_s:g} s ({why}); check the address, or wait longer with "
+                      "executor.timeout_s (--dask-timeout-s)")
+
+
+def _refused(address: str) -> str | None:
+    """Why a TCP scheduler address refuses connections at once (nothing listens on the
+    port, the host is unknown), or None: Dask's client would retry those until its
+    timeout. Anything slower (no answer at all) is left to that timeout."""
+    import socket
+
+    from distributed.comm import parse_address, parse_host_port
+
+    try:
+        scheme, location = parse_address(address)
+        if scheme not in ("tcp", "tls"):
+            return None
+        host, port = parse_host_port(location)
+    except (ValueError, TypeError):
+        return None  # Dask says what is wrong with it
+    try:
+        with socket.create_connection((host, port), timeout=1.0):
+            return None
+    except ConnectionRefusedError:
+        return f"{host}:{port} refused the connection"
+    except socket.gaierror as err:
+        return f"host {host!r} is unknown ({err.strerror})"
+    except OSError:  # a timeout, no route: the client's own timeout decides
+        return None
 
 
 def make_executor(kind: str, workers: int | None = None, address: str | None = None,

@@ -14,7 +14,7 @@ from demcal.cli.common import (
     user_errors,
 )
 from demcal.errors import ConfigError
-from demcal.files import check_output_file
+from demcal.files import check_figure_format, check_output_file
 from demcal.materials import (
     Summary,
 )
@@ -43,6 +43,7 @@ def measure(
     """The repose angle from photos, as the paper measures its piles: one line per photo,
     then the mean and spread over the photos (the paper averages front and side views)."""
     from demcal.imaging import PhotoError, diagnostic_figure, measure_repose_photo
+    from demcal.imaging.photo import horizon_roll
 
     with user_errors():
         lo_hi = _numbers(band, ":", 2, "--band")
@@ -54,12 +55,17 @@ def measure(
             raise ConfigError(f"--threshold {threshold}: must be in (0, 1) (gray levels)")
         if mm_per_px is not None and not (math.isfinite(mm_per_px) and mm_per_px > 0):
             raise ConfigError(f"--mm-per-px {mm_per_px}: must be a finite number > 0")
-        if edge is not None and edge[0] == edge[1]:
-            raise ConfigError(f"--horizontal {horizontal}: the two points must differ")
+        if edge is not None:
+            try:
+                horizon_roll(edge)
+            except PhotoError as err:
+                raise ConfigError(f"--horizontal {horizontal}: "
+                                  f"{str(err).split(': ', 1)[1]}") from None
         if not 0.0 <= lo_hi[0] < lo_hi[1] <= 1.0:
             raise ConfigError(f"--band {band}: need 0 <= LOW < HIGH <= 1")
         if plot is not None:
             check_output_file(plot, "--plot")
+            check_figure_format(plot, "--plot")
     rows, measured = [], []
     for path in photos:
         try:

@@ -38,6 +38,9 @@ from demcal.files import PHOTO_LIMIT, check_input_file
 BAND = (0.2, 0.8)
 MIN_POINTS = 10
 MIN_PILE_FRACTION = 0.002  # of the image's pixels
+# the most camera roll a horizon may correct: a side photo framed by eye is off level by a
+# few degrees; a steeper line is something else in the photo (a post, the cylinder)
+MAX_ROLL_DEG = 20.0
 
 
 class PhotoError(DemcalError):
@@ -190,6 +193,25 @@ def _background(image: np.ndarray, where: np.ndarray) -> np.ndarray:
     return np.maximum(surface / max(float(surface.mean()), 1e-9), 0.05)
 
 
+def horizon_roll(horizontal) -> float:
+    """The camera roll [rad] of two pixel points on the plate's edge, ((x0, y0), (x1, y1)),
+    in either order; a line steeper than ``MAX_ROLL_DEG`` is not a horizon."""
+    (x0, y0), (x1, y1) = np.asarray(horizontal, dtype=float)
+    given = f"(({x0:g}, {y0:g}), ({x1:g}, {y1:g}))"
+    if x0 == x1 and y0 == y1:
+        raise PhotoError(f"horizontal = {given}: two distinct points are needed")
+    roll = math.atan2(y1 - y0, x1 - x0)  # image rows grow downwards
+    if roll > math.pi / 2:  # given right to left: the same line
+        roll -= math.pi
+    elif roll <= -math.pi / 2:
+        roll += math.pi
+    if abs(math.degrees(roll)) > MAX_ROLL_DEG:
+        raise PhotoError(f"horizontal = {given}: a line {abs(math.degrees(roll)):.1f} "
+                         f"degrees off level; the plate's edge in a side photo is within "
+                         f"{MAX_ROLL_DEG:g} degrees of it (give two points on that edge)")
+    return roll
+
+
 def measure_repose_photo(source, *, threshold: float | None = None, pile: str = "auto",
                          band: tuple[float, float] = BAND, horizontal=None,
                          mm_per_px: float | None = None,
@@ -204,12 +226,7 @@ def measure_repose_photo(source, *, threshold: float | None = None, pile: str = 
         raise PhotoError(f"mm_per_px = {mm_per_px}: must be > 0")
     image = load_image(source)
     mask = pile_mask(image, threshold, pile)
-    roll = 0.0
-    if horizontal is not None:
-        (x0, y0), (x1, y1) = np.asarray(horizontal, dtype=float)
-        if x0 == x1 and y0 == y1:
-            raise PhotoError(f"horizontal = {horizontal}: two distinct points are needed")
-        roll = math.atan2(y1 - y0, x1 - x0)  # image rows grow downwards
+    roll = 0.0 if horizontal is None else horizon_roll(horizontal)
     contours = measure.find_contours(np.pad(mask, 1).astype(float), 0.5)
     outline = max(contours, key=len) - 1.0  # (row, col), unpadded
     rows, cols = outline[:, 0], outline[:, 1]

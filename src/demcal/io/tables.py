@@ -26,6 +26,9 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise ConfigError(f"{path}: not valid TOML ({exc})") from None
 
 
+MAX_COLUMNS = 256  # of a wide table of runs: far beyond any design's factors and responses
+
+
 def _csv_lines(path: Path) -> list[tuple[int, str]]:
     """The (line number, text) of a CSV file's lines, blank and ``#`` lines left out."""
     text = read_text(path, "a CSV text file")
@@ -86,8 +89,11 @@ def read_csv_columns(path: str | Path, text: frozenset[str] | set[str] = frozens
     lines = _csv_lines(path)
     if len(lines) < 2:
         raise ConfigError(f"{path}: need a header row and at least one data row")
+    header = [cell.strip() for cell in next(csv.reader([lines[0][1]]))]
+    if len(header) > MAX_COLUMNS:  # said before the rows are parsed
+        raise ConfigError(f"{path}: line {lines[0][0]}: {len(header)} columns; a table of "
+                          f"runs has at most {MAX_COLUMNS} (factors, responses, labels)")
     rows = list(csv.reader(line for _, line in lines))
-    header = [cell.strip() for cell in rows[0]]
     if len(set(header)) != len(header) or "" in header:
         raise ConfigError(f"{path}: line {lines[0][0]}: column names {header} must be "
                           "distinct and non-empty")

@@ -338,9 +338,15 @@ def load_measurements(path: str | Path) -> BenchMeasurements:
 def parse_measurements(raw: dict[str, Any], source: str) -> BenchMeasurements:
     """Validate a measurement mapping; errors name the section, field and value."""
     try:
-        return BenchMeasurements.model_validate(raw)
+        bench = BenchMeasurements.model_validate(raw)
     except ValidationError as exc:
         raise config_error_from_validation(exc, source) from None
+    tests = [name for name in BenchMeasurements.model_fields
+             if name not in ("name", "display_name", "wall_material", "source")]
+    if not any(getattr(bench, name) is not None for name in tests):
+        raise ConfigError(f"{source}: holds no measurements; give at least one bench test "
+                          f"table ({', '.join(tests)})")
+    return bench
 
 
 def builtin_measurements(name: str = "soybean_sn29") -> BenchMeasurements:
