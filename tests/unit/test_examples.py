@@ -40,3 +40,16 @@ def test_the_bayes_example_checks_out(tmp_path, monkeypatch):
     result = CliRunner().invoke(app, ["calibrate", "examples/bayes/campaign.toml", "--out",
                                       str(tmp_path / "b"), "--check"])
     assert result.exit_code == 0, result.output
+
+
+def test_the_multi_test_example_checks_out_on_its_bench_sheet(tmp_path, monkeypatch):
+    """Three responses, their targets the twin's bench repeats (not the config's), the
+    discharge on the bench's silo."""
+    monkeypatch.chdir(ROOT)
+    config = load_campaign(EXAMPLES / "multi_test" / "campaign.toml")
+    assert [r.name for r in config.particle.calibrated_responses()] == [
+        "repose_angle_azimuthal_deg", "discharge_rate_kg_s", "particle_restitution"]
+    assert all(r.target is None for r in config.particle.calibrated_responses())
+    result = CliRunner().invoke(app, ["calibrate", "examples/multi_test/campaign.toml",
+                                      "--out", str(tmp_path / "m"), "--check"])
+    assert result.exit_code == 0, result.output
