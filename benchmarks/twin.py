@@ -7,10 +7,10 @@ parameters that the repose angle alone leaves free?
    impacts, on seeds no campaign draws. Their means, standard deviations and counts are
    the bench targets, as a user's repeats would be.
 2. For each of ``--methods``: the particle stage calibrated as a user would, from the
-   repose angle alone and from all three tests, on the same ``--budget`` (design points,
-   default bayes 40 and replicated 64; with three tests each point also runs one
-   discharge and one collision), the wall stages skipped (their parameters the truth's:
-   SN29's records).
+   repose angle alone and from all three tests, on the same ``--budget`` (repose piles,
+   the verification's included: default bayes 40 and replicated 64; with three tests each
+   pile comes with one discharge and one collision), the wall stages skipped (their
+   parameters the truth's: SN29's records).
 3. One table: each campaign's simulations per test and its wall time, each parameter's 95 %
    interval among the sets consistent with the targets (``identifiability``) and whether
    it holds the truth, and the width of B1's and B2's intervals against the angle alone's.
@@ -138,7 +138,7 @@ def main() -> None:
     ap.add_argument("--orifice", type=float, default=35.0)
     ap.add_argument("--fill", type=float, default=80.0)
     ap.add_argument("--budget", type=int, default=None,
-                    help="design points of each campaign (default: bayes 40, replicated 64)")
+                    help="repose piles of each campaign (default: bayes 40, replicated 64)")
     ap.add_argument("--methods", nargs="+", default=["bayes", "replicated"])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--out", type=Path, default=Path("bench-twin"))
@@ -174,8 +174,8 @@ def main() -> None:
             sims = ", ".join(f"{n} {t}" for t, (n, _) in counts.items())
             rows.append((method, " + ".join(tests), sims, wall / 60, *cells))
             print(f"{label}: {sims}; {wall / 60:.1f} min", flush=True)
-    print(f"\ntruth B1 {a.truth[0]}, B2 {a.truth[1]}, B3 {a.truth[2]}; budgets (design "
-          f"points) {', '.join(f'{m} {a.budget or BUDGET[m]}' for m in a.methods)}\n")
+    print(f"\ntruth B1 {a.truth[0]}, B2 {a.truth[1]}, B3 {a.truth[2]}; budgets (repose "
+          f"piles) {', '.join(f'{m} {a.budget or BUDGET[m]}' for m in a.methods)}\n")
     print("| method | tests | simulations | wall min | B1 95 % | B2 95 % | B3 95 % |")
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for method, tests, sims, minutes, *cells in rows:

@@ -117,9 +117,10 @@ def test_a_small_silos_rate_is_beverloos():
     (-5 %, +12 % about 0.58); k 1.4-1.6 (-7 %, +7 % in (D0 - k d)^2.5 here); one fill's
     scatter, 8 % between fills (20 fills, benchmarks/twin.py), at 2.5 sd, +-20 %. So the
     rate lies within 0.71-1.44 of Beverloo's. The silo is 2 orifices wide, not Nedderman's
-    2.5: in a 120 mm silo (benchmarks/beverloo.py) the rate is 0.99-0.92 of the same law
-    at 32-44 mm, so the narrow wall is inside the band. It catches a rate off by a third:
-    a wrong gravity, mass, orifice or window of the fit."""
+    2.5: in a 120 mm silo (benchmarks/beverloo.py, docs/benchmarks.md) the rate is
+    0.92-1.00 of the same law at 32-48 mm and B2 0.3, so the narrow wall is inside the
+    band. It catches a rate off by a third: a wrong gravity, mass, orifice or window of the
+    fit."""
     from demcal.experiments import ContactParameters
 
     test = DischargeTest(silo_diameter_mm=70.0, orifice_diameter_mm=35.0,

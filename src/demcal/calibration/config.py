@@ -170,7 +170,7 @@ class ParticleConfig(_Section):
     test they need once (a repose fill also gives the bulk density and pile height), the
     chain fits a quadratic per response and meets them jointly (Derringer-Suich
     desirability), the bayes method's likelihood is the product over them. ``budget``
-    counts design points' repose piles; the other tests' runs come on top."""
+    counts the stage's repose piles; the other tests' runs come on top."""
 
     method: Literal["replicated", "paper", "bayes"] = "replicated"
     restitution: tuple[float, float] = (0.15, 0.75)
