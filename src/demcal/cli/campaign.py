@@ -259,6 +259,15 @@ def _print_campaign(results, out: Path) -> None:
                           f"{r.name} ±{(r.ci95[1] - r.ci95[0]) / 2:.2f}, asked "
                           f"±{r.tolerance:g}" for r in bayes.responses)
                       + "): raise \\[particle] budget to narrow it")
+    joint = particle.responses if particle else None
+    if joint:
+        for name, r in joint.by_response.items():
+            console.print(f"{name} ({r.test}): predicted {r.predicted:.4g} ({r.ci95[0]:.4g}-"
+                          f"{r.ci95[1]:.4g}) for the bench's {r.target:.4g}", highlight=False)
+        if not joint.refinement.met:
+            console.print(f"[yellow]the particle budget ({joint.refinement.budget} piles) was "
+                          "spent before every interval reached its tolerance: raise "
+                          "\\[particle] budget to narrow it")
     if ref and not ref.met:
         console.print(f"[yellow]the particle budget ({ref.budget} simulations) was spent "
                       f"before the interval reached ±{ref.tolerance_deg:g} deg (it is "
