@@ -708,8 +708,9 @@ def test_the_documented_limits_are_the_codes():
         "levels of a wall sweep": f"to {config.MAX_SWEEP_LEVELS}",
         "worker processes": f"1 to {config.MAX_WORKERS}",
         "Dask scheduler": f"default {config.ExecutorConfig().timeout_s:g} s",
-        "a table of runs": f"at most {tables.MAX_COLUMNS} columns",
-        "`--horizontal`": f"within {photo.MAX_ROLL_DEG:g} degrees of level",
+        "a table of runs (`doe analyze`, `Design.from_csv`)":
+            f"at most {tables.MAX_COLUMNS} columns",
+        "`--horizontal` (a photo's horizon)": f"within {photo.MAX_ROLL_DEG:g} degrees of level",
     }
     assert base.MEMORY_FRACTION == 0.5  # "half the machine's memory"
     for quantity, value in expected.items():
