@@ -34,7 +34,8 @@ from pathlib import Path
 import numpy as np
 from pile_store import piles
 
-from demcal.calibration import Campaign, CampaignConfig, make_executor
+from calibration import campaign
+from demcal.calibration import CampaignConfig
 from demcal.experiments import EXPERIMENTS, ContactParameters
 
 BENCH_ENTROPY = 0x7417  # the bench's seeds: a sequence no campaign draws from
@@ -89,9 +90,9 @@ def bench_file(record: dict, setup: dict, path: Path) -> None:
     path.write_text(tomli_w.dumps(raw))
 
 
-def campaign(method: str, tests: list[str], record: dict, setup: dict, budget: int,
-             workers: int, folder: Path):
-    """The particle stage from ``tests``' bench values: its results and wall time."""
+def calibrated(method: str, tests: list[str], record: dict, setup: dict, budget: int,
+               workers: int, folder: Path) -> tuple[dict, float]:
+    """The particle stage from ``tests``' bench values: its results.json and wall time."""
     r = record["repose"]
     responses = [{"name": KEYS["repose"]}]
     for name in tests[1:]:
@@ -109,13 +110,7 @@ def campaign(method: str, tests: list[str], record: dict, setup: dict, budget: i
         "targets": {"repose_angle_deg": r["mean"], "repose_angle_std_deg": r["std"],
                     "repose_angle_n": r["n"]},
         "particle": particle, "experiments": setup})
-    pool = make_executor("processes", workers)
-    t0 = time.perf_counter()
-    try:
-        results = Campaign(config, folder, pool).run()
-    finally:
-        pool.close()
-    return results, time.perf_counter() - t0
+    return campaign(config, folder, workers)
 
 
 def runs_by_test(folder: Path) -> dict[str, tuple[int, float]]:
@@ -161,14 +156,13 @@ def main() -> None:
         for tests in (["repose"], ["repose", "discharge", "collision"]):
             label = f"{method}_{'+'.join(tests)}"
             budget = a.budget or BUDGET[method]
-            results, wall = campaign(method, tests, record, setup, budget, a.workers,
-                                     a.out / label)
-            stage = results.stages.particle
-            identified = stage.identifiability.parameters
+            results, wall = calibrated(method, tests, record, setup, budget, a.workers,
+                                       a.out / label)
+            identified = results["stages"]["particle"]["identifiability"]["parameters"]
             counts = runs_by_test(a.out / label)
             cells = []
             for j, n in enumerate(names):
-                lo, hi = identified[n].interval95
+                lo, hi = identified[n]["interval95"]
                 widths[(method, len(tests), n)] = hi - lo
                 cells.append(f"{lo:.3f}-{hi:.3f} {'✓' if lo <= a.truth[j] <= hi else '✗'}")
             sims = ", ".join(f"{n} {t}" for t, (n, _) in counts.items())

@@ -172,3 +172,14 @@ def test_the_paper_method_takes_the_angle_alone():
 
 def test_the_stand_ins_truth_meets_the_targets():
     assert angle(*TRUE) == pytest.approx(22.5)
+
+
+def test_the_angle_need_not_come_first_among_the_responses(stand_in, tmp_path):
+    """The chain's statements about the angle (its interval at the set, the prediction the
+    verification is read against) come from the angle's own quadratic wherever the angle
+    stands in the list, not from the first response's."""
+    r = _campaign(tmp_path, "replicated", [*TARGETS[1:], TARGETS[0]])
+    u = r.stages.particle.uncertainty
+    assert u.ci95_deg[0] <= u.predicted_deg <= u.ci95_deg[1]
+    assert u.predicted_deg == pytest.approx(22.5, abs=1.0)
+    assert r.verification.predicted_deg == pytest.approx(22.5, abs=1.0)

@@ -85,8 +85,8 @@ RESPONSES = {"repose_angle_azimuthal_deg": ("repose", "repose_angle_azimuthal_de
              "bulk_density_kg_m3": ("repose", "bulk_density_kg_m3", "kg/m3"),
              "discharge_rate_kg_s": ("discharge", "discharge_rate_kg_s", "kg/s"),
              "particle_restitution": ("collision", "restitution", "-")}
-# a response's bench value among the bench measurements' derived quantities, and its scale
-# to the response's unit (SI already)
+# a response's bench value among the bench measurements' derived quantities (in SI, the
+# response's unit)
 BENCH_QUANTITY = {"bulk_density_kg_m3": "bulk_density", "discharge_rate_kg_s": "discharge_rate",
                   "particle_restitution": "particle_restitution"}
 

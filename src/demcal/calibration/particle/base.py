@@ -90,7 +90,23 @@ class ParticleMethod(ABC):
         by_test = {"repose": pile, **dict(zip(self.other_tests, companions, strict=True))}
         return {r.name: response(by_test[r.experiment], r.key, stage) for r in self.responses}
 
-    # ------------------------------------------------------------------ shared steps
+    def simulate_points(self, stage: str, piles: list[Task], companions: list[list[Task]],
+                        shown: tuple[int, int] | None = None, design: bool = True):
+        """The results of each point's repose pile and of its ``companions`` (one list a
+        pile), all in one batch of the runner; ``design``: the runs are the design's (their
+        seeds and digests kept, so the verification can prove its own seeds fresh).
+        Returns (the piles' results, each pile's companions' results)."""
+        results = self.runner.simulate(stage, piles + [t for c in companions for t in c],
+                                       shown=shown)
+        theirs, at = [], len(piles)
+        for c in companions:
+            theirs.append(results[at:at + len(c)])
+            at += len(c)
+        if design:
+            for task in [*piles, *(t for c in companions for t in c)]:
+                self.seeds_used.add(task.seed)
+                self.design_runs.add(task.digest)
+        return results[:len(piles)], theirs
 
     def verify(self, params: ContactParameters, targets: dict[str, Target],
                predicted: float) -> dict[str, Any]:
@@ -102,13 +118,12 @@ class ParticleMethod(ABC):
         stage = "particle_verification"
         n = self.config.particle.verification_piles
         check = [run.task(stage, "repose", params, ("verify", r)) for r in range(n)]
-        extra = [t for r in range(n) for t in self.companions(stage, params, ("verify", r))]
-        reused = [t.seed for t in check + extra if t.seed in self.seeds_used]
+        extra = [self.companions(stage, params, ("verify", r)) for r in range(n)]
+        everyone = [*check, *(t for e in extra for t in e)]
+        reused = [t.seed for t in everyone if t.seed in self.seeds_used]
         if reused:  # 64-bit seeds from distinct entropy: never expected
             raise CampaignError(f"{stage}: seed {reused[0]} was a design seed")
-        everything = run.simulate(stage, check + extra)
-        results, m = everything[:n], len(self.other_tests)
-        companions = [everything[n + i * m:n + (i + 1) * m] for i in range(n)]
+        results, companions = self.simulate_points(stage, check, extra, design=False)
         target = targets[self.angle_key]
         verified = [r[self.angle_key] for r in results]
         rel = [100 * abs(a - target.value) / target.value for a in verified]
@@ -119,7 +134,7 @@ class ParticleMethod(ABC):
                "angle": self.angle_key,
                "mean_relative_error_percent": float(np.mean(rel)),
                "predicted_deg": predicted, "seeds": [t.seed for t in check],
-               "digests": [t.digest for t in check + extra]}
+               "digests": [t.digest for t in everyone]}
         others = {name: t for name, t in targets.items() if name != self.angle_key}
         if self.angle_key != "repose_angle_deg":  # the four directions, as the paper's tool
             others.setdefault("repose_angle_deg", target)

@@ -59,15 +59,12 @@ class BayesMethod(ParticleMethod):
                      for i, a in enumerate(at)]
             extra = [self.companions(stage, a, ("run", first + i)) for i, a in enumerate(at)]
             m = len(self.other_tests)  # each point's runs: its pile and one of each test
-            results = self.runner.simulate(stage, tasks + [t for e in extra for t in e],
-                                           shown=(first * (1 + m), budget * (1 + m)))
+            results, theirs = self.simulate_points(stage, tasks, extra,
+                                                   shown=(first * (1 + m), budget * (1 + m)))
             out, standing = [], []
-            for i, (task, result, row) in enumerate(zip(tasks, results[:len(tasks)], rows,
-                                                        strict=True)):
-                self.seeds_used.update(t.seed for t in (task, *extra[i]))
-                self.design_runs.update(t.digest for t in (task, *extra[i]))
-                values = self.values(result, results[len(tasks) + i * m:
-                                                     len(tasks) + (i + 1) * m], stage)
+            for i, (task, result, row, more) in enumerate(zip(tasks, results, rows, theirs,
+                                                              strict=True)):
+                values = self.values(result, more, stage)
                 flat = collapsed(result)
                 # a flat pile has no flank to measure, nor a height; its fill still has a
                 # bulk density, and the other tests do not depend on it

@@ -54,6 +54,8 @@ class ChainMethod(ParticleMethod):
         p = self.config.particle
         target = targets[self.angle_key]
         joint = len(self.responses) > 1
+        # the angle's place among the responses, their surfaces and a solution's predictions
+        at_angle = [r.name for r in self.responses].index(self.angle_key) if joint else 0
         names = list(PARTICLE)
         paper = p.method == "paper"
         path = steepest_ascent([(n, *getattr(p, n)) for n in names], p.levels)
@@ -109,7 +111,7 @@ class ChainMethod(ParticleMethod):
             used = self._piles_run + p.verification_piles
             joint_fit = self._refine_jointly(factors, coded, targets, params, bounds,
                                              budget=p.simulation_budget - used, piles=piles)
-            surface = joint_fit.surfaces[0]
+            surface = joint_fit.surfaces[at_angle]
             solutions = [joint_fit.solution]
         else:
             coded = np.array([ccd.coded[r["point"]] for r in piles])
@@ -125,7 +127,7 @@ class ChainMethod(ParticleMethod):
         best_point = solutions[0]
         found = {n: float(best_point.actual[n]) for n in names}
         params = params.model_copy(update=found)
-        verification = self.verify(params, targets, best_point.responses[0])
+        verification = self.verify(params, targets, best_point.responses[at_angle])
         uncertainty = self._uncertainty(surface, best_point.coded, target, bounds, factors)
         uncertainty.update(interval_claims(
             uncertainty["predicted_deg"], uncertainty["standard_error_deg"],
@@ -145,7 +147,7 @@ class ChainMethod(ParticleMethod):
             "response meets its target within the 95 % interval of fit and target",
             "the chain's choice, the point nearest the design centre")
         log.info("particle: optimum %s (model %.3f deg); verified %.3f deg (95 %% CI "
-                 "%.2f-%.2f), mean relative error %.2f %%", found, best_point.responses[0],
+                 "%.2f-%.2f), mean relative error %.2f %%", found, best_point.responses[at_angle],
                  verification["mean_deg"], *verification["ci95_deg"],
                  verification["mean_relative_error_percent"])
         report = {"method": p.method,
@@ -168,7 +170,7 @@ class ChainMethod(ParticleMethod):
                   "simulations": len(self.design_runs) + len(verification["digests"]),
                   "tests": ["repose", *self.other_tests],
                   "solutions": [{"actual": sol.actual, "coded": sol.coded.tolist(),
-                                 "predicted_deg": sol.responses[0],
+                                 "predicted_deg": sol.responses[at_angle],
                                  "desirability": sol.desirability,
                                  "distance_to_centre": sol.distance_to_centre}
                                 for sol in solutions[:10]]}
@@ -259,19 +261,14 @@ class ChainMethod(ParticleMethod):
                 tasks.append(self.runner.task(stage, "repose", at, key, seed_stage=seed_stage))
                 extra.append(self.companions(stage, at, key, seed_stage) if joint else [])
                 where.append((i, r, values))
-        results = self.runner.simulate(stage, tasks + [t for e in extra for t in e])
+        results, theirs = self.simulate_points(stage, tasks, extra)
         self._piles_run += len(tasks)
         out: list[list[Pile]] = [[] for _ in range(len(points))]
-        at_companion = len(tasks)
-        for task, more, result, (i, r, values) in zip(tasks, extra, results[:len(tasks)],
-                                                      where, strict=True):
-            theirs = results[at_companion:at_companion + len(more)]
-            at_companion += len(more)
-            self.seeds_used.update(t.seed for t in (task, *more))
-            self.design_runs.update(t.digest for t in (task, *more))
+        for task, result, more, (i, r, values) in zip(tasks, results, theirs, where,
+                                                      strict=True):
             out[i].append(Pile(stage, values, r, task.seed, task.digest,
                                result[self.angle_key], collapsed(result),
-                               self.values(result, theirs, stage) if joint else None))
+                               self.values(result, more, stage) if joint else None))
         return out
 
     def _refine_jointly(self, factors, coded, targets: dict[str, Target], params, bounds,
@@ -304,9 +301,7 @@ class ChainMethod(ParticleMethod):
                                   tolerances=[p.tolerance(r) for r in responses],
                                   batch=p.refinement_batch, seed=self.config.seed)
         except ConfigError as err:  # e.g. too few standing piles left for the quadratic
-            raise CampaignError(f"particle: {err}; {len([r for r in piles if r['collapsed']])}"
-                                " collapsed pile(s) were left out: narrow the particle ranges"
-                                " away from the low-friction end") from None
+            raise unfit(err, piles) from None
 
     def _refine(self, factors, coded, angle, target: Target, params, bounds, budget: int,
                 piles: list[dict]) -> Refinement:
@@ -336,9 +331,7 @@ class ChainMethod(ParticleMethod):
                           bounds=bounds, budget=max(budget, 0), tolerance=p.tolerance_deg,
                           batch=p.refinement_batch, seed=self.config.seed)
         except ConfigError as err:  # e.g. too few standing piles left for the quadratic
-            raise CampaignError(f"particle: {err}; {len([r for r in piles if r['collapsed']])}"
-                                " collapsed pile(s) were left out: narrow the particle ranges"
-                                " away from the low-friction end") from None
+            raise unfit(err, piles) from None
 
     @staticmethod
     def _uncertainty(surface, point, target: Target, bounds, factors) -> dict[str, Any]:
@@ -374,3 +367,10 @@ def standing_region(path: Design, piles: list[list[Pile]], best: int, factors: l
             "collapsed: the CCD's low side moved halfway to the best level ("
             + ", ".join(f"{f.name} {f.low:.4g}" for f in moved) + ")")
     return moved, note
+
+
+def unfit(err: ConfigError, piles: list[dict]) -> CampaignError:
+    """A quadratic the piles could not carry, with how many collapsed piles were left out."""
+    return CampaignError(f"particle: {err}; {sum(1 for r in piles if r['collapsed'])} "
+                         "collapsed pile(s) were left out: narrow the particle ranges away "
+                         "from the low-friction end")
